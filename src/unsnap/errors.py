@@ -69,7 +69,11 @@ def check_range(
     if math.isnan(v) or not (lo_ok and hi_ok):
         lo = "-inf" if low is None else f"{low:g}"
         hi = "inf" if high is None else f"{high:g}"
-        brackets = ("[" if low_inclusive else "(") + f"{lo}, {hi}" + ("]" if high_inclusive else ")")
+        brackets = (
+            ("[" if low_inclusive else "(") + f"{lo}, {hi}" + ("]" if high_inclusive else ")")
+        )
         u = f" {unit}" if unit else ""
-        raise ConfigError(f"{v:g}{u} is outside the allowed range {brackets}{u}", source=source, field=field)
+        raise ConfigError(
+            f"{v:g}{u} is outside the allowed range {brackets}{u}", source=source, field=field
+        )
     return v

@@ -165,12 +165,18 @@ class Gripper(_Device):
     def read_state(self) -> GripperState: ...
 
     def open(self, speed: float | None = None, force: float | None = None) -> GripperCommandResult:
-        return self.move(self.max_width, self.max_speed if speed is None else speed,
-                         self.min_force if force is None else force)
+        return self.move(
+            self.max_width,
+            self.max_speed if speed is None else speed,
+            self.min_force if force is None else force,
+        )
 
     def close(self, speed: float | None = None, force: float | None = None) -> GripperCommandResult:
-        return self.move(0.0, self.max_speed if speed is None else speed,
-                         self.max_force if force is None else force)
+        return self.move(
+            0.0,
+            self.max_speed if speed is None else speed,
+            self.max_force if force is None else force,
+        )
 
 
 def clip_gripper_command(
@@ -184,4 +190,6 @@ def clip_gripper_command(
     s = float(np.clip(speed, 0.0, g.max_speed))
     f = float(np.clip(force, g.min_force, g.max_force))
     clipped = (w, s, f) != (float(width), float(speed), float(force))
-    return GripperCommandResult(w, s, f, clipped, "clipped to the gripper's range" if clipped else "")
+    return GripperCommandResult(
+        w, s, f, clipped, "clipped to the gripper's range" if clipped else ""
+    )

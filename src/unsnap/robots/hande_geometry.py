@@ -53,6 +53,16 @@ class HandEGeometry:
     def total_mass(self) -> float:
         return self.mount_mass + self.body_mass + 2 * self.finger_mass
 
+    @property
+    def center_of_mass(self) -> F64:
+        """(3,) [m] centre of mass in the gripper frame (fingers at any opening: symmetric)."""
+        z = (
+            self.mount_mass * self.mount_length / 2
+            + self.body_mass * self.body_center_z
+            + 2 * self.finger_mass * self.finger_center_z
+        ) / self.total_mass
+        return np.array([0.0, 0.0, z])
+
     def T_flange_tcp(self) -> F64:
         return make_transform(p=(0.0, 0.0, self.tcp_offset))
 
@@ -63,7 +73,10 @@ class HandEGeometry:
             raise ValueError(f"width {width} m outside [0, {self.stroke}] m")
         r = self.mount_radius
         boxes = [
-            (make_transform(p=(0, 0, self.mount_length / 2)), np.array([r, r, self.mount_length / 2])),
+            (
+                make_transform(p=(0, 0, self.mount_length / 2)),
+                np.array([r, r, self.mount_length / 2]),
+            ),
             (make_transform(p=(0, 0, self.body_center_z)), np.array(self.body_half)),
         ]
         fx = width / 2 + self.finger_half[0]

@@ -1,0 +1,52 @@
+"""Wrist force/torque processing that is the same on the simulator and on hardware:
+subtract the tool's own weight (static load compensation) and a tare bias, so what remains
+is the wrench the environment applies to the gripper, re-expressed in the world frame."""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+
+import numpy as np
+from numpy.typing import ArrayLike
+
+from unsnap.geometry.se3 import F64
+
+GRAVITY = np.array([0.0, 0.0, -9.81])  # [m/s^2] world frame
+
+
+@dataclass
+class ToolLoadCompensation:
+    """Static compensation of a tool of `mass` [kg] with centre of mass `com` (3,) [m] in the
+    sensor frame. Readings are "wrench the tool side applies to the flange" in the sensor
+    frame (the `ArmState.wrench_mount` convention).
+
+    `compensate(w, R_world_sensor)` returns the external wrench on the tool, in the sensor
+    frame, about the sensor origin: the raw reading minus the tool's weight minus the bias.
+    `tare(w, R_world_sensor)` stores the current residual as the bias (call it when nothing
+    but the tool touches the gripper, after motion has settled).
+    """
+
+    mass: float
+    com: F64
+    bias: F64 = field(default_factory=lambda: np.zeros(6))
+
+    def weight_wrench(self, R_world_sensor: ArrayLike) -> F64:
+        """(6,) the tool's weight as a wrench on the flange, in the sensor frame."""
+        R = np.asarray(R_world_sensor, dtype=float)
+        f = R.T @ (self.mass * GRAVITY)
+        return np.concatenate([f, np.cross(self.com, f)])
+
+    def compensate(self, wrench_mount: ArrayLike, R_world_sensor: ArrayLike) -> F64:
+        return (
+            np.asarray(wrench_mount, dtype=float) - self.weight_wrench(R_world_sensor) - self.bias
+        )
+
+    def tare(self, wrench_mount: ArrayLike, R_world_sensor: ArrayLike) -> None:
+        w = np.asarray(wrench_mount, dtype=float) - self.weight_wrench(R_world_sensor)
+        self.bias = w
+
+    def external_wrench_world(self, wrench_mount: ArrayLike, R_world_sensor: ArrayLike) -> F64:
+        """(6,) compensated wrench rotated into the world frame (about the sensor origin)."""
+        R = np.asarray(R_world_sensor, dtype=float)
+        w = self.compensate(wrench_mount, R)
+        return np.concatenate([R @ w[:3], R @ w[3:]])

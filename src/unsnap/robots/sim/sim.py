@@ -1,0 +1,336 @@
+"""Stepping the MuJoCo work cell, and the sim backends of the Robot/Gripper contract.
+
+`SimCell` owns the model and data, advances physics in fixed steps, and exposes ground
+truth (body poses, exact mount wrenches) for metrics. `SimArm` and `SimGripper` implement
+`robots.base` exactly as hardware does: the session cannot tell them apart.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Callable
+
+import mujoco
+import numpy as np
+from numpy.typing import ArrayLike
+
+from unsnap.errors import ConfigError, NotConnectedError
+from unsnap.geometry.se3 import F64, make_transform, matrix_to_quat
+from unsnap.robots.base import (
+    ArmLimits,
+    ArmState,
+    Gripper,
+    GripperCommandResult,
+    GripperState,
+    JointCommandResult,
+    Robot,
+    clip_gripper_command,
+)
+from unsnap.robots.hande_geometry import HANDE
+from unsnap.robots.sim.cell import CellConfig, build_model
+from unsnap.robots.sim.iiwa import JOINT_NAMES
+
+StepHook = Callable[["SimCell"], None]
+
+# The setpoint generator runs the joints at most this fraction of the rated speed, so the
+# servo's tracking lag never pushes the measured speed over the limit.
+SPEED_MARGIN = 0.92
+JOINT_ACCEL = 6.0  # [rad/s^2] setpoint acceleration limit (smooth starts and stops)
+
+
+def _ids(model: mujoco.MjModel, kind: mujoco.mjtObj, names: list[str]) -> np.ndarray:
+    out = []
+    for n in names:
+        i = mujoco.mj_name2id(model, kind, n)
+        if i < 0:
+            raise ConfigError(f"the cell model has no {kind.name} named {n!r}")
+        out.append(i)
+    return np.array(out, dtype=int)
+
+
+class SimArm(Robot):
+    """One simulated iiwa in joint position mode with a wrist F/T sensor.
+
+    A goal is clipped to the joint limits and then approached by a setpoint that respects
+    the joint speed limits (like the real controller's command guard) and an acceleration
+    limit, so a far goal becomes a bounded, smooth motion rather than a jump.
+    """
+
+    def __init__(self, cell: SimCell, name: str):
+        self.name = name
+        self._cell = cell
+        m = cell.model
+        prefix = f"{name}/"
+        jids = _ids(m, mujoco.mjtObj.mjOBJ_JOINT, [prefix + j for j in JOINT_NAMES])
+        self._qadr = m.jnt_qposadr[jids]
+        self._vadr = m.jnt_dofadr[jids]
+        self._act = _ids(m, mujoco.mjtObj.mjOBJ_ACTUATOR, [prefix + j for j in JOINT_NAMES])
+        self._fadr = m.sensor_adr[_ids(m, mujoco.mjtObj.mjOBJ_SENSOR, [prefix + "ft_force"])[0]]
+        self._tadr = m.sensor_adr[_ids(m, mujoco.mjtObj.mjOBJ_SENSOR, [prefix + "ft_torque"])[0]]
+        self.ft_site = prefix + "ft"
+        self.tcp_site = prefix + "tcp"
+        self._limits = cell.config.arm_params.limits()
+        # Velocity feed-forward through the setpoint: kp (ctrl - q) - b dq with
+        # ctrl = q_sp + (b / kp) v_sp is a PD on the tracking error (see cell.py).
+        self._ff = m.dof_damping[self._vadr] / m.actuator_gainprm[self._act, 0]
+        self._vmax = SPEED_MARGIN * self._limits.velocity
+        self._connected = True
+        self.goal = np.zeros(7)
+        self.setpoint = np.zeros(7)
+        self.setpoint_vel = np.zeros(7)
+
+    # -- contract
+    def connect(self) -> None:
+        self._connected = True
+
+    def disconnect(self) -> None:
+        self._connected = False
+
+    @property
+    def is_connected(self) -> bool:
+        return self._connected
+
+    @property
+    def limits(self) -> ArmLimits:
+        return self._limits
+
+    def _check(self) -> None:
+        if not self._connected:
+            raise NotConnectedError(f"sim arm {self.name!r} is disconnected")
+
+    def read_state(self) -> ArmState:
+        self._check()
+        d = self._cell.data
+        return ArmState(
+            t=float(d.time),
+            q=d.qpos[self._qadr].copy(),
+            dq=d.qvel[self._vadr].copy(),
+            q_cmd=self.setpoint.copy(),
+            wrench_mount=self._cell.noisy(self.exact_mount_wrench()),
+        )
+
+    def send_joint_command(self, q: ArrayLike) -> JointCommandResult:
+        self._check()
+        req = np.asarray(q, dtype=float).reshape(-1)
+        if req.shape != (7,) or not np.all(np.isfinite(req)):
+            reason = (
+                "expected 7 joint positions" if req.shape != (7,) else "non-finite joint command"
+            )
+            held = self.setpoint.copy()
+            self.goal = held
+            return JointCommandResult(
+                requested=req,
+                sent=held,
+                clipped=np.zeros(7, dtype=bool),
+                rejected=True,
+                reason=reason + "; holding position",
+            )
+        sent = np.clip(req, self._limits.lower, self._limits.upper)
+        clipped = sent != req
+        self.goal = sent
+        step = self._vmax * self._cell.model.opt.timestep
+        rate_limited = bool(np.any(np.abs(sent - self.setpoint) > step))
+        return JointCommandResult(
+            requested=req,
+            sent=sent.copy(),
+            clipped=clipped,
+            rate_limited=rate_limited,
+            reason="clipped to the joint limits" if np.any(clipped) else "",
+        )
+
+    # -- sim side
+    def exact_mount_wrench(self) -> F64:
+        """(6,) the wrench the gripper applies to the flange, sensor frame, no noise.
+
+        MuJoCo's force/torque sensors report what the parent (the flange) applies to the
+        child (the gripper); the tool-on-flange wrench is its negative.
+        """
+        s = self._cell.data.sensordata
+        return -np.concatenate([s[self._fadr : self._fadr + 3], s[self._tadr : self._tadr + 3]])
+
+    def joint_positions(self) -> F64:
+        return self._cell.data.qpos[self._qadr].copy()
+
+    def hold_current(self) -> None:
+        """Reset the setpoint to the measured joints, at rest (after a reset or teleport)."""
+        q = self.joint_positions()
+        self.goal, self.setpoint, self.setpoint_vel = q.copy(), q.copy(), np.zeros(7)
+        self._cell.data.ctrl[self._act] = q
+
+    def _advance(self, dt: float) -> None:
+        e = self.goal - self.setpoint
+        # Fastest speed from which the setpoint can still stop at the goal.
+        v_stop = np.sqrt(2.0 * JOINT_ACCEL * np.abs(e))
+        v_des = np.sign(e) * np.minimum(self._vmax, v_stop)
+        dv = np.clip(v_des - self.setpoint_vel, -JOINT_ACCEL * dt, JOINT_ACCEL * dt)
+        v = self.setpoint_vel + dv
+        step = v * dt
+        arrive = np.abs(step) >= np.abs(e)
+        self.setpoint = np.where(arrive, self.goal, self.setpoint + step)
+        self.setpoint_vel = np.where(arrive, 0.0, v)
+        self._cell.data.ctrl[self._act] = self.setpoint + self._ff * self.setpoint_vel
+
+
+class SimGripper(Gripper):
+    """A simulated Hand-E: position-controlled fingers whose force is capped at the setting."""
+
+    def __init__(self, cell: SimCell, name: str):
+        self.name = name
+        self._cell = cell
+        m = cell.model
+        prefix = f"{name}/"
+        fingers = [prefix + "finger_left", prefix + "finger_right"]
+        jids = _ids(m, mujoco.mjtObj.mjOBJ_JOINT, fingers)
+        self._qadr = m.jnt_qposadr[jids]
+        self._vadr = m.jnt_dofadr[jids]
+        self._act = _ids(m, mujoco.mjtObj.mjOBJ_ACTUATOR, fingers)
+        self.max_width = HANDE.stroke
+        self.min_force, self.max_force = HANDE.grip_force_range
+        self.max_speed = HANDE.max_speed
+        self._connected = True
+        self.target_width = self.max_width
+        self.speed = self.max_speed
+        self.force = self.min_force
+        self.setpoint_width = self.max_width
+
+    def connect(self) -> None:
+        self._connected = True
+
+    def disconnect(self) -> None:
+        self._connected = False
+
+    @property
+    def is_connected(self) -> bool:
+        return self._connected
+
+    def move(self, width: float, speed: float, force: float) -> GripperCommandResult:
+        if not self._connected:
+            raise NotConnectedError(f"sim gripper {self.name!r} is disconnected")
+        r = clip_gripper_command(self, width, speed, force)
+        if r.reason.startswith("non-finite"):
+            return r
+        self.target_width, self.speed, self.force = r.width, r.speed, r.force
+        self._cell.model.actuator_forcerange[self._act] = [-r.force, r.force]
+        return r
+
+    def width(self) -> float:
+        return float(np.sum(self._cell.data.qpos[self._qadr]))
+
+    def read_state(self) -> GripperState:
+        if not self._connected:
+            raise NotConnectedError(f"sim gripper {self.name!r} is disconnected")
+        d = self._cell.data
+        w = self.width()
+        speed = float(np.abs(d.qvel[self._vadr]).max())
+        travelling = self.setpoint_width != self.target_width
+        moving = travelling or speed > 2e-3
+        # Stopped short of the goal while squeezing: the fingers are on an object.
+        blocked = abs(w - self.target_width) > 1.5e-3
+        return GripperState(
+            t=float(d.time),
+            width=w,
+            target_width=self.target_width,
+            force_limit=self.force,
+            object_detected=bool(blocked and not moving),
+            moving=bool(moving),
+        )
+
+    def hold_current(self) -> None:
+        self.setpoint_width = self.target_width = self.width()
+        self._cell.data.ctrl[self._act] = self.setpoint_width / 2
+
+    def _advance(self, dt: float) -> None:
+        e = self.target_width - self.setpoint_width
+        step = self.speed * dt
+        self.setpoint_width = (
+            self.target_width if abs(e) <= step else (self.setpoint_width + np.sign(e) * step)
+        )
+        self._cell.data.ctrl[self._act] = self.setpoint_width / 2
+
+
+class SimCell:
+    """The whole simulated cell: model, data, one SimArm and SimGripper per arm, ground truth.
+
+    Deterministic given `config.seed` (the only randomness is the F/T sensor noise).
+    """
+
+    def __init__(self, config: CellConfig | None = None):
+        self.config = config or CellConfig()
+        self.model = build_model(self.config)
+        self.data = mujoco.MjData(self.model)
+        self.arms: dict[str, SimArm] = {a.name: SimArm(self, a.name) for a in self.config.arms}
+        self.grippers: dict[str, SimGripper] = {
+            a.name: SimGripper(self, a.name) for a in self.config.arms
+        }
+        self._hooks: list[StepHook] = []
+        self.rng = np.random.default_rng(self.config.seed)
+        self.reset()
+
+    @property
+    def t(self) -> float:
+        return float(self.data.time)
+
+    @property
+    def timestep(self) -> float:
+        return float(self.model.opt.timestep)
+
+    def reset(self, seed: int | None = None) -> None:
+        """Back to the home keyframe; grippers open; F/T noise re-seeded."""
+        key = mujoco.mj_name2id(self.model, mujoco.mjtObj.mjOBJ_KEY, "home")
+        mujoco.mj_resetDataKeyframe(self.model, self.data, key)
+        mujoco.mj_forward(self.model, self.data)
+        self.rng = np.random.default_rng(self.config.seed if seed is None else seed)
+        for arm in self.arms.values():
+            arm.hold_current()
+        for g in self.grippers.values():
+            g.move(g.max_width, g.max_speed, g.min_force)
+            g.hold_current()
+
+    def add_step_hook(self, hook: StepHook) -> None:
+        """Call `hook(cell)` before every physics step (after the servos' setpoints)."""
+        self._hooks.append(hook)
+
+    def set_weld_active(self, name: str, active: bool) -> None:
+        eid = mujoco.mj_name2id(self.model, mujoco.mjtObj.mjOBJ_EQUALITY, name)
+        if eid < 0:
+            raise ConfigError(f"the cell has no weld named {name!r}")
+        self.data.eq_active[eid] = 1 if active else 0
+
+    def step(self, n: int = 1) -> None:
+        dt = self.timestep
+        m, d = self.model, self.data
+        arms = tuple(self.arms.values())
+        grippers = tuple(self.grippers.values())
+        for _ in range(n):
+            for a in arms:
+                a._advance(dt)
+            for g in grippers:
+                g._advance(dt)
+            for h in self._hooks:
+                h(self)
+            mujoco.mj_step(m, d)
+
+    def run_for(self, seconds: float) -> None:
+        self.step(round(seconds / self.timestep))
+
+    def noisy(self, wrench: F64) -> F64:
+        sf, st = self.config.ft_noise_std
+        if sf == 0 and st == 0:
+            return wrench
+        return wrench + self.rng.normal(0.0, 1.0, 6) * np.array([sf, sf, sf, st, st, st])
+
+    # -- ground truth
+    def body_pose(self, name: str) -> tuple[F64, F64]:
+        """World position (3,) [m] and quaternion (4,) wxyz of body `name`."""
+        b = self.data.body(name)
+        return b.xpos.copy(), b.xquat.copy()
+
+    def T_world_body(self, name: str) -> F64:
+        b = self.data.body(name)
+        return make_transform(b.xmat.reshape(3, 3), b.xpos)
+
+    def T_world_site(self, name: str) -> F64:
+        s = self.data.site(name)
+        return make_transform(s.xmat.reshape(3, 3), s.xpos)
+
+    def site_quat(self, name: str) -> F64:
+        return matrix_to_quat(self.data.site(name).xmat.reshape(3, 3))
