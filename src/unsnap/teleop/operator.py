@@ -1,0 +1,265 @@
+"""A simulated human demonstrator: the operator model that drives sessions in simulation.
+
+It knows only what is on screen (`OperatorView`): where the grippers are, the grasp
+candidates and disassembly arrows when the affordance is shown, the parts' poses when not.
+It reaches with minimum-jerk motions, is seen through hand tracking with noise and latency,
+sometimes makes a fast move that makes the target jump (the paper's t2 case), and follows
+the arrows imperfectly (a per-trial angular error and speed variation). Everything random
+comes from one seeded generator, so a seed replays the same behaviour.
+
+Default figures and where they come from:
+- reach durations: 0.8 s + distance / 0.35 m/s; typical of deliberate human reaches of
+  0.1-0.5 m (Fitts-style: a fixed part plus a distance-proportional part);
+- tracking noise 2.5 mm / 1.5 deg with a 60 ms correlation time, latency 60 ms: a 30 fps
+  RGB-D hand tracker with a One Euro filter (see the perception module's measured figures);
+- following error: 6 deg (sd) with the arrows shown, 20 deg without (the operator guesses
+  "straight out of the face"); pulling speed 40 mm/s +- 20 %;
+- fast moves: 0.05 per second, 0.10-0.20 m for 0.2-0.4 s.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+import numpy as np
+
+from unsnap.errors import check_range
+from unsnap.geometry.se3 import (
+    F64,
+    make_transform,
+    quat_from_axis_angle,
+    quat_to_matrix,
+    rotvec_to_matrix,
+)
+from unsnap.teleop.phases import Phase
+from unsnap.teleop.trajectory import MinJerkReach
+from unsnap.teleop.view import Arrow, Candidate, HandCommand, OperatorView
+
+
+@dataclass(frozen=True)
+class OperatorConfig:
+    reach_base_time: float = 0.8  # [s]
+    reach_speed: float = 0.35  # [m/s]
+    dwell: float = 0.4  # [s] still time before closing the hand (no-affordance grasps)
+    noise_pos: float = 0.0025  # [m] sd of tracking noise
+    noise_rot: float = math.radians(1.5)  # [rad]
+    noise_tau: float = 0.06  # [s] correlation time of the tracking noise
+    latency: float = 0.06  # [s]
+    rate: float = 30.0  # [Hz] hand observations per second
+    aim_error_pos: tuple[float, float] = (0.003, 0.015)  # [m] sd (with, without affordance)
+    aim_error_rot: tuple[float, float] = (math.radians(2.0), math.radians(12.0))  # [rad]
+    follow_error: tuple[float, float] = (math.radians(6.0), math.radians(20.0))  # [rad] sd
+    pull_speed: float = 0.04  # [m/s]
+    pull_speed_variation: float = 0.2  # fraction
+    pull_overshoot: float = 0.06  # [m] further pull after the part is released
+    max_pull: float = 0.25  # [m] give up extending the pull beyond this
+    jump_rate: float = 0.05  # [1/s]
+    jump_size: tuple[float, float] = (0.10, 0.20)  # [m]
+    jump_duration: tuple[float, float] = (0.2, 0.4)  # [s]
+
+    def __post_init__(self) -> None:
+        check_range(self.reach_speed, field="operator.reach_speed", low=0.01, high=3.0, unit="m/s")
+        check_range(self.latency, field="operator.latency", low=0.0, high=1.0, unit="s")
+        check_range(self.rate, field="operator.rate", low=1.0, high=1000.0, unit="Hz")
+        check_range(self.pull_speed, field="operator.pull_speed", low=0.001, high=0.5, unit="m/s")
+        check_range(self.jump_rate, field="operator.jump_rate", low=0.0, high=10.0, unit="1/s")
+
+
+def _random_unit(rng: np.random.Generator) -> F64:
+    v = rng.normal(size=3)
+    return v / np.linalg.norm(v)
+
+
+def _tilt(direction: F64, angle: float, rng: np.random.Generator) -> F64:
+    """Rotate unit `direction` by `angle` [rad] about a random axis perpendicular to it."""
+    axis = np.cross(direction, _random_unit(rng))
+    axis /= np.linalg.norm(axis)
+    return quat_to_matrix(quat_from_axis_angle(axis, angle)) @ direction
+
+
+class SimulatedOperator:
+    """Call `act(view)` at any rate; it answers with the latest hand observation, which
+    changes at `config.rate` and lags the operator's intent by `config.latency`."""
+
+    def __init__(self, config: OperatorConfig | None = None, *, seed: int = 0):
+        self.config = config or OperatorConfig()
+        self.rng = np.random.default_rng(seed)
+        self._intent: F64 | None = None  # the pose the operator means, world frame
+        self._reach: MinJerkReach | None = None
+        self._goal_key: tuple | None = None
+        self._reach_done_at: float | None = None
+        self._arm = ""
+        self._history: list[tuple[float, F64, bool]] = []
+        self._noise = np.zeros(6)
+        self._last_obs_t = -1e9
+        self._obs = HandCommand(0.0, None)
+        self._jump: tuple[float, float, F64] | None = None  # start, end, offset
+        self._pull: dict | None = None
+        self._grip = False
+        self._follow_dir_err = np.eye(3)
+
+    # -- the operator's intent
+    def _choose_grasp(self, view: OperatorView) -> F64 | None:
+        c = self.config
+        k = 0 if view.affordance_shown else 1
+        if view.affordance_shown and view.candidates:
+            here = view.T_world_tcp[view.active_arm][:3, 3]
+            # The highlighted best candidates: pick the best of the three nearest.
+            near = sorted(
+                view.candidates, key=lambda cd: np.linalg.norm(cd.T_world_tcp[:3, 3] - here)
+            )
+            pick: Candidate = max(near[:3], key=lambda cd: cd.quality)
+            T = pick.T_world_tcp.copy()
+        elif view.candidates:
+            # No affordance on screen: the operator guesses a grasp on the visible part. We
+            # stand for that guess with a feasible grasp seen through much larger errors.
+            T = view.candidates[
+                int(self.rng.integers(0, min(3, len(view.candidates))))
+            ].T_world_tcp.copy()
+        else:
+            return None
+        T[:3, 3] += self.rng.normal(0, c.aim_error_pos[k], 3)
+        T[:3, :3] = (
+            rotvec_to_matrix(_random_unit(self.rng) * abs(self.rng.normal(0, c.aim_error_rot[k])))
+            @ T[:3, :3]
+        )
+        return T
+
+    def _start_reach(self, t: float, goal: F64) -> None:
+        assert self._intent is not None
+        dist = float(np.linalg.norm(goal[:3, 3] - self._intent[:3, 3]))
+        dur = self.config.reach_base_time + dist / self.config.reach_speed
+        self._reach = MinJerkReach(self._intent, goal, t, dur)
+        self._reach_done_at = None
+
+    def _plan_pull(self, view: OperatorView) -> None:
+        c = self.config
+        k = 0 if view.affordance_shown else 1
+        if view.affordance_shown and view.arrows:
+            dirs = [a.direction for a in view.arrows]
+            lengths = [a.length for a in view.arrows]
+        else:
+            # Without arrows: pull straight away from the part toward the gripper's side.
+            T = view.T_world_tcp[view.active_arm]
+            dirs = [-T[:3, 2]]
+            lengths = [0.08]
+        err = abs(self.rng.normal(0, c.follow_error[k]))
+        dirs = [_tilt(np.asarray(d, float), err, self.rng) for d in dirs]
+        speed = c.pull_speed * (
+            1 + self.rng.uniform(-c.pull_speed_variation, c.pull_speed_variation)
+        )
+        assert self._intent is not None
+        self._pull = dict(
+            origin=self._intent[:3, 3].copy(),
+            R=self._intent[:3, :3].copy(),
+            dirs=dirs,
+            lengths=lengths,
+            speed=speed,
+            s=0.0,
+            released_at=None,
+        )
+
+    def _pull_point(self, s: float) -> F64:
+        assert self._pull is not None
+        p = self._pull["origin"].copy()
+        left = s
+        dirs, lengths = self._pull["dirs"], self._pull["lengths"]
+        for i, (d, length) in enumerate(zip(dirs, lengths, strict=True)):
+            seg = left if i == len(dirs) - 1 else min(left, length)
+            p = p + seg * d
+            left -= seg
+            if left <= 0:
+                break
+        return p
+
+    def _update_intent(self, t: float, dt: float, view: OperatorView) -> None:
+        c = self.config
+        if view.active_arm != self._arm:
+            # Switching arms re-clutches: the hand now stands for the other gripper.
+            self._arm = view.active_arm
+            self._intent = view.T_world_tcp[view.active_arm].copy()
+            self._reach, self._goal_key, self._pull, self._grip = None, None, None, False
+        assert self._intent is not None
+        ph = view.phase
+        if ph in (Phase.FIXATION_APPROACH, Phase.DISASSEMBLY_APPROACH):
+            key = (ph, view.active_arm)
+            if self._goal_key != key:
+                goal = self._choose_grasp(view)
+                if goal is not None:
+                    self._goal_key = key
+                    self._start_reach(t, goal)
+            if self._reach is not None:
+                self._intent = self._reach(t)
+                if self._reach.done(t):
+                    self._reach_done_at = self._reach_done_at or t
+                    if not view.affordance_shown and t - self._reach_done_at > c.dwell:
+                        self._grip = True
+        elif ph is Phase.PULL:
+            if self._pull is None:
+                self._plan_pull(view)
+            pull = self._pull
+            assert pull is not None
+            total = sum(pull["lengths"])
+            limit = c.max_pull
+            if view.part_released:
+                pull["released_at"] = pull["released_at"] or pull["s"]
+                limit = min(limit, pull["released_at"] + c.pull_overshoot)
+            elif pull["s"] > total:
+                limit = c.max_pull  # keep pulling a little further along the last arrow
+            pull["s"] = min(pull["s"] + pull["speed"] * dt, limit)
+            self._intent = make_transform(pull["R"], self._pull_point(pull["s"]))
+        # grasp and locked phases: the hand stays where it is.
+
+    # -- what the tracker reports
+    def _jump_offset(self, t: float, dt: float) -> F64:
+        c = self.config
+        if self._jump is None and self.rng.random() < c.jump_rate * dt:
+            dur = self.rng.uniform(*c.jump_duration)
+            self._jump = (t, t + dur, _random_unit(self.rng) * self.rng.uniform(*c.jump_size))
+        if self._jump is not None:
+            _, t1, off = self._jump
+            if t >= t1:
+                self._jump = None
+            else:
+                return off
+        return np.zeros(3)
+
+    def act(self, view: OperatorView) -> HandCommand:
+        c = self.config
+        t = view.t
+        if self._intent is None:
+            self._arm = view.active_arm
+            self._intent = view.T_world_tcp[view.active_arm].copy()
+        if t - self._last_obs_t < 1.0 / c.rate - 1e-9:
+            return self._obs
+        dt = min(t - self._last_obs_t, 0.1) if self._last_obs_t > -1e8 else 1.0 / c.rate
+        self._last_obs_t = t
+        self._update_intent(t, dt, view)
+        T = self._intent.copy()
+        T[:3, 3] += self._jump_offset(t, dt)
+        # Correlated tracking noise (first-order Gauss-Markov with the configured sd).
+        a = math.exp(-dt / c.noise_tau)
+        sd = np.array([c.noise_pos] * 3 + [c.noise_rot] * 3)
+        self._noise = a * self._noise + math.sqrt(1 - a * a) * sd * self.rng.normal(size=6)
+        T[:3, 3] += self._noise[:3]
+        T[:3, :3] = rotvec_to_matrix(self._noise[3:]) @ T[:3, :3]
+        self._history.append((t, T, self._grip))
+        # Latency: report the newest tracking result at least `latency` seconds old, stamped
+        # with its capture time (consumers judge staleness by it).
+        while len(self._history) > 1 and self._history[1][0] <= t - c.latency + 1e-9:
+            self._history.pop(0)
+        t_seen, T_seen, grip = self._history[0]
+        if t_seen <= t - c.latency + 1e-9:
+            self._obs = HandCommand(t_seen, T_seen, grip, arm=self._arm)
+        else:
+            self._obs = HandCommand(t_seen, None, False, arm=self._arm)
+        return self._obs
+
+    @property
+    def intent(self) -> F64 | None:
+        """The pose the operator means now (ground truth of the model, for tests and plots)."""
+        return None if self._intent is None else self._intent.copy()
+
+
+__all__ = ["Arrow", "OperatorConfig", "SimulatedOperator"]
