@@ -136,5 +136,5 @@ def test_fast_moves_make_the_target_jump():
 
 
 def test_config_is_validated():
-    with pytest.raises(ConfigError, match="operator.reach_speed"):
+    with pytest.raises(ConfigError, match=r"operator\.reach_speed"):
         OperatorConfig(reach_speed=-1.0)
