@@ -1,0 +1,137 @@
+"""Recording sessions as demonstrations: one episode = one compressed `.npz` of time series
+plus a `.json` of metadata (rates, units, frames, outcome), written atomically.
+
+Each series is an array whose first axis is the sample index; every sample has the same keys.
+Keys are `group/name` strings, e.g. `obs/right/q` (7,) [rad], `obs/right/wrench_world` (6,)
+[N, N m], `action/right/q_cmd` (7,) [rad], `obs/hand/T_world_target` (4, 4) (NaN while the
+hand is lost), `truth/cover/pose` (7,) position [m] + quaternion wxyz. The metadata carries
+units per key, the sample rate, the frame conventions and the session's outcome.
+"""
+
+from __future__ import annotations
+
+import json
+import os
+import tempfile
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from unsnap.errors import ConfigError
+
+FORMAT = "unsnap-episode"
+FORMAT_VERSION = 1
+
+
+@dataclass
+class Episode:
+    series: dict[str, np.ndarray]
+    meta: dict[str, Any]
+
+    @property
+    def n(self) -> int:
+        return len(self.series["t"]) if "t" in self.series else 0
+
+
+@dataclass
+class EpisodeRecorder:
+    """Collects samples at most every `period` [s] of session time; `save` writes them."""
+
+    period: float = 0.02
+    units: dict[str, str] = field(default_factory=dict)
+    _rows: dict[str, list[np.ndarray]] = field(default_factory=dict)
+    _last_t: float = -1e18
+
+    def due(self, t: float) -> bool:
+        return t - self._last_t >= self.period - 1e-9
+
+    def record(self, t: float, sample: dict[str, Any]) -> None:
+        if self._rows and set(sample) | {"t"} != set(self._rows):
+            missing = set(self._rows) ^ (set(sample) | {"t"})
+            raise ConfigError(f"sample keys changed mid-episode: {sorted(missing)}", field="sample")
+        self._last_t = t
+        self._rows.setdefault("t", []).append(np.asarray(t, dtype=float))
+        for k, v in sample.items():
+            self._rows.setdefault(k, []).append(np.asarray(v, dtype=float))
+
+    def episode(self, meta: dict[str, Any]) -> Episode:
+        series = {k: np.stack(v) for k, v in self._rows.items()}
+        full = {
+            "format": FORMAT,
+            "version": FORMAT_VERSION,
+            "period_s": self.period,
+            "units": self.units,
+            "frames": "world: z up, origin on the table top under the appliance; "
+            "quaternions w, x, y, z; T_a_b maps b to a",
+            **meta,
+        }
+        return Episode(series, full)
+
+    def save(self, path: str | Path, meta: dict[str, Any]) -> Path:
+        return save_episode(self.episode(meta), path)
+
+
+def _atomic_write(path: Path, write) -> None:
+    fd, tmp = tempfile.mkstemp(dir=path.parent, prefix=path.name, suffix=".tmp")
+    os.close(fd)
+    try:
+        write(tmp)
+        os.replace(tmp, path)
+    finally:
+        if os.path.exists(tmp):
+            os.unlink(tmp)
+
+
+def save_episode(ep: Episode, path: str | Path) -> Path:
+    """Write `path` (.npz) and its sidecar `path.with_suffix('.json')`; returns the npz path."""
+    p = Path(path).with_suffix(".npz")
+    p.parent.mkdir(parents=True, exist_ok=True)
+    arrays = {k.replace("/", "__"): v for k, v in ep.series.items()}
+
+    def write_npz(tmp: str) -> None:
+        with open(tmp, "wb") as f:
+            np.savez_compressed(f, **arrays)
+
+    _atomic_write(p, write_npz)
+    _atomic_write(
+        p.with_suffix(".json"),
+        lambda tmp: Path(tmp).write_text(json.dumps(ep.meta, indent=2, default=_json_default)),
+    )
+    return p
+
+
+def _json_default(o: Any) -> Any:
+    if isinstance(o, np.ndarray):
+        return o.tolist()
+    if isinstance(o, np.generic):
+        return o.item()
+    raise TypeError(f"not JSON serialisable: {type(o).__name__}")
+
+
+def load_episode(path: str | Path) -> Episode:
+    p = Path(path).with_suffix(".npz")
+    meta_path = p.with_suffix(".json")
+    if not p.exists():
+        raise ConfigError("episode file not found", source=str(p))
+    if not meta_path.exists():
+        raise ConfigError(
+            "episode metadata (.json) not found beside the .npz", source=str(meta_path)
+        )
+    meta = json.loads(meta_path.read_text())
+    if meta.get("format") != FORMAT:
+        raise ConfigError(
+            f"not an unsnap episode (format {meta.get('format')!r})",
+            source=str(meta_path),
+            field="format",
+        )
+    if int(meta.get("version", 0)) > FORMAT_VERSION:
+        raise ConfigError(
+            f"episode version {meta['version']} is newer than this unsnap reads ({FORMAT_VERSION})",
+            source=str(meta_path),
+            field="version",
+        )
+    with np.load(p) as z:
+        series = {k.replace("__", "/"): z[k] for k in z.files}
+    return Episode(series, meta)
