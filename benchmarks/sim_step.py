@@ -31,20 +31,30 @@ def main() -> None:
     ap.add_argument("--seconds", type=float, default=4.0, help="simulated seconds per run")
     ap.add_argument("--repeats", type=int, default=3)
     args = ap.parse_args()
-    ours, bare = [], []
+    ours, tracking, bare = [], [], []
     for _ in range(args.repeats):
         cell = _prepare()
         n = round(args.seconds / cell.timestep)
         t0 = time.perf_counter()
         cell.step(n)
         ours.append(args.seconds / (time.perf_counter() - t0))
+        # Teleoperation-like: a new joint goal for both arms every 2 ms (a moving target).
+        cell = _prepare()
+        arms = list(cell.arms.values())
+        q0 = [a.read_state().q for a in arms]
+        t0 = time.perf_counter()
+        for k in range(n // 2):
+            for a, q in zip(arms, q0, strict=True):
+                a.send_joint_command(q + 0.2 * np.sin(2 * np.pi * 0.5 * k * 0.002))
+            cell.step(2)
+        tracking.append(args.seconds / (time.perf_counter() - t0))
         cell = _prepare()
         m, d = cell.model, cell.data
         t0 = time.perf_counter()
         for _ in range(n):
             mujoco.mj_step(m, d)
         bare.append(args.seconds / (time.perf_counter() - t0))
-    o, b = float(np.median(ours)), float(np.median(bare))
+    o, b, tr = float(np.median(ours)), float(np.median(bare)), float(np.median(tracking))
     print(
         f"cell: nbody {cell.model.nbody} nv {cell.model.nv} nu {cell.model.nu} "
         f"timestep {cell.timestep * 1e3:g} ms"
@@ -55,7 +65,11 @@ def main() -> None:
     print(
         f"bare mj_step   : {b:6.1f} simulated s / wall s  ({1e6 * cell.timestep / b:5.1f} us/step)"
     )
-    print(f"ratio ours/bare: {b / o:.2f}x the time of a bare step")
+    print(
+        f"tracking goals : {tr:6.1f} simulated s / wall s  ({1e6 * cell.timestep / tr:5.1f} us/step,"
+        " a new goal for both arms every 2 ms)"
+    )
+    print(f"ratio ours/bare: {b / o:.2f}x (goals reached), {b / tr:.2f}x (tracking)")
 
 
 if __name__ == "__main__":

@@ -74,9 +74,30 @@ class SimArm(Robot):
         self._ff = m.dof_damping[self._vadr] / m.actuator_gainprm[self._act, 0]
         self._vmax = SPEED_MARGIN * self._limits.velocity
         self._connected = True
-        self.goal = np.zeros(7)
-        self.setpoint = np.zeros(7)
-        self.setpoint_vel = np.zeros(7)
+        self._block: _SetpointBlock | None = None
+        self._sl = slice(0, 7)
+
+    # The setpoint state lives in the cell's shared block (one vectorised update per step).
+    @property
+    def goal(self) -> F64:
+        assert self._block is not None
+        return self._block.goal[self._sl]
+
+    @goal.setter
+    def goal(self, value: F64) -> None:
+        assert self._block is not None
+        self._block.goal[self._sl] = value
+        self._block.moving = True
+
+    @property
+    def setpoint(self) -> F64:
+        assert self._block is not None
+        return self._block.sp[self._sl]
+
+    @property
+    def setpoint_vel(self) -> F64:
+        assert self._block is not None
+        return self._block.v[self._sl]
 
     # -- contract
     def connect(self) -> None:
@@ -153,21 +174,43 @@ class SimArm(Robot):
     def hold_current(self) -> None:
         """Reset the setpoint to the measured joints, at rest (after a reset or teleport)."""
         q = self.joint_positions()
-        self.goal, self.setpoint, self.setpoint_vel = q.copy(), q.copy(), np.zeros(7)
+        assert self._block is not None
+        b, sl = self._block, self._sl
+        b.goal[sl], b.sp[sl], b.v[sl] = q, q, 0.0
         self._cell.data.ctrl[self._act] = q
 
-    def _advance(self, dt: float) -> None:
-        e = self.goal - self.setpoint
-        # Fastest speed from which the setpoint can still stop at the goal.
-        v_stop = np.sqrt(2.0 * JOINT_ACCEL * np.abs(e))
-        v_des = np.sign(e) * np.minimum(self._vmax, v_stop)
-        dv = np.clip(v_des - self.setpoint_vel, -JOINT_ACCEL * dt, JOINT_ACCEL * dt)
-        v = self.setpoint_vel + dv
+
+class _SetpointBlock:
+    """Rate- and acceleration-limited joint setpoints of all arms, advanced in one go.
+
+    Per joint: the setpoint velocity moves toward the fastest speed from which it can still
+    stop at the goal (sqrt(2 a |e|)), capped at the speed limit, changing by at most a dt.
+    """
+
+    def __init__(self, arms: list[SimArm], data: mujoco.MjData):
+        n = 7 * len(arms)
+        self.goal, self.sp, self.v = np.zeros(n), np.zeros(n), np.zeros(n)
+        self.vmax = np.concatenate([a._vmax for a in arms])
+        self.ff = np.concatenate([a._ff for a in arms])
+        self.act = np.concatenate([a._act for a in arms])
+        self.data = data
+        self.moving = False
+        for i, a in enumerate(arms):
+            a._block, a._sl = self, slice(7 * i, 7 * i + 7)
+
+    def advance(self, dt: float) -> None:
+        if not self.moving:
+            return
+        e = self.goal - self.sp
+        v_des = np.copysign(np.minimum(self.vmax, np.sqrt((2.0 * JOINT_ACCEL) * np.abs(e))), e)
+        dv_max = JOINT_ACCEL * dt
+        v = self.v + np.clip(v_des - self.v, -dv_max, dv_max)
         step = v * dt
         arrive = np.abs(step) >= np.abs(e)
-        self.setpoint = np.where(arrive, self.goal, self.setpoint + step)
-        self.setpoint_vel = np.where(arrive, 0.0, v)
-        self._cell.data.ctrl[self._act] = self.setpoint + self._ff * self.setpoint_vel
+        self.sp[:] = np.where(arrive, self.goal, self.sp + step)
+        self.v[:] = np.where(arrive, 0.0, v)
+        self.data.ctrl[self.act] = self.sp + self.ff * self.v
+        self.moving = not bool(arrive.all())
 
 
 class SimGripper(Gripper):
@@ -183,6 +226,7 @@ class SimGripper(Gripper):
         self._qadr = m.jnt_qposadr[jids]
         self._vadr = m.jnt_dofadr[jids]
         self._act = _ids(m, mujoco.mjtObj.mjOBJ_ACTUATOR, fingers)
+        self._act0, self._act1 = int(self._act[0]), int(self._act[1])
         self.max_width = HANDE.stroke
         self.min_force, self.max_force = HANDE.grip_force_range
         self.max_speed = HANDE.max_speed
@@ -262,6 +306,7 @@ class SimCell:
             a.name: SimGripper(self, a.name) for a in self.config.arms
         }
         self._hooks: list[StepHook] = []
+        self._setpoints = _SetpointBlock(list(self.arms.values()), self.data)
         self.rng = np.random.default_rng(self.config.seed)
         self.reset()
 
@@ -298,11 +343,10 @@ class SimCell:
     def step(self, n: int = 1) -> None:
         dt = self.timestep
         m, d = self.model, self.data
-        arms = tuple(self.arms.values())
+        advance_arms = self._setpoints.advance
         grippers = tuple(self.grippers.values())
         for _ in range(n):
-            for a in arms:
-                a._advance(dt)
+            advance_arms(dt)
             for g in grippers:
                 g._advance(dt)
             for h in self._hooks:
