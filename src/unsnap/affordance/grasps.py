@@ -1,0 +1,309 @@
+"""Parallel-jaw grasp planning after Wan et al. 2020 (DESIGN §4.2), for the Hand-E.
+
+Pipeline (each stage its own module): overlapping facets by normal (`grasp_facets`) ->
+even contact samples away from facet boundaries (`grasp_sampling`) -> a ray against each
+sample's normal finds the opposite contact; keep pairs inside the friction cone and the
+jaw (`grasp_antipodal`) -> gripper poses swept about the contact axis, at the midpoint
+(`grasp_poses`) -> collision-free against the part and every obstacle (`grasp_collision`)
+-> scored and ranked (`grasp_scoring`) -> a `GraspSet`, cached per mesh, obstacles,
+gripper and settings (`grasp_cache`).
+
+Everything is in the part frame: the part mesh's own coordinates; obstacles (other parts,
+the table) are given already placed in that frame.
+"""
+
+from __future__ import annotations
+
+import time
+from collections.abc import Sequence
+from pathlib import Path
+
+import numpy as np
+import trimesh
+from numpy.typing import NDArray
+
+from unsnap.affordance import grasp_scoring as scoring
+from unsnap.affordance.grasp_antipodal import cone_cosines, dedupe_pairs, find_pairs
+from unsnap.affordance.grasp_cache import PLANNER_VERSION, GraspCache, cache_key
+from unsnap.affordance.grasp_collision import (
+    CollisionStats,
+    GripperCollisionChecker,
+    is_mirror_symmetric,
+)
+from unsnap.affordance.grasp_config import GraspPlannerConfig, ScoreWeights
+from unsnap.affordance.grasp_facets import cluster_facets
+from unsnap.affordance.grasp_poses import FLIP_Z, retreat, sweep_poses
+from unsnap.affordance.grasp_rays import RayScene
+from unsnap.affordance.grasp_sampling import sample_contacts
+from unsnap.affordance.grasp_set import GraspSet
+from unsnap.errors import MeshError
+from unsnap.robots.hande_geometry import HANDE, HandEGeometry
+
+F64 = NDArray[np.float64]
+
+__all__ = [
+    "GraspPlanner",
+    "GraspPlannerConfig",
+    "GraspSet",
+    "ScoreWeights",
+    "plan_grasps",
+    "prepare_mesh",
+    "table_obstacle",
+]
+
+
+def prepare_mesh(mesh: trimesh.Trimesh, *, name: str = "part") -> trimesh.Trimesh:
+    """A cleaned copy: degenerate and duplicate faces removed, outward normals on a closed
+    mesh. Raises `MeshError` for an empty or non-finite mesh."""
+    if not isinstance(mesh, trimesh.Trimesh):
+        raise MeshError(f"{name}: expected a trimesh.Trimesh, got {type(mesh).__name__}")
+    if len(mesh.faces) == 0:
+        raise MeshError(f"{name}: the mesh has no faces")
+    if not np.isfinite(np.asarray(mesh.vertices)).all():
+        raise MeshError(f"{name}: the mesh has non-finite vertices")
+    m = mesh.copy()
+    m.update_faces(m.nondegenerate_faces())
+    m.update_faces(m.unique_faces())
+    m.remove_unreferenced_vertices()
+    if len(m.faces) == 0:
+        raise MeshError(f"{name}: every face is degenerate")
+    if m.is_watertight and m.is_winding_consistent and m.volume < 0:
+        m.invert()
+    return m
+
+
+def table_obstacle(
+    height: float = 0.0, *, size: float = 4.0, thickness: float = 0.1
+) -> trimesh.Trimesh:
+    """A table top as a box mesh whose upper face is the plane z = `height` [m] (use it in
+    the part frame: transform it with T_part_world)."""
+    box = trimesh.creation.box(extents=(size, size, thickness))
+    box.apply_translation((0.0, 0.0, height - thickness / 2))
+    return box
+
+
+def plan_grasps(
+    mesh: trimesh.Trimesh,
+    *,
+    obstacles: Sequence[trimesh.Trimesh] = (),
+    config: GraspPlannerConfig | None = None,
+    gripper: HandEGeometry = HANDE,
+    R_world_part: F64 | None = None,
+    part_name: str = "part",
+) -> GraspSet:
+    """Plan and rank grasps on `mesh` (part frame, [m]); no cache.
+
+    obstacles: meshes already in the part frame that the gripper must not touch.
+    R_world_part: (3, 3) the part's orientation in the world, to express the preferred
+        approach (world frame) in the part frame; identity when None.
+    Returns at most `config.max_candidates` grasps, each in both finger orders.
+    """
+    cfg = config or GraspPlannerConfig()
+    timings: dict[str, float] = {}
+    t0 = time.perf_counter()
+
+    def lap(stage: str) -> None:
+        nonlocal t0
+        t = time.perf_counter()
+        timings[stage] = timings.get(stage, 0.0) + (t - t0)
+        t0 = t
+
+    part = prepare_mesh(mesh, name=part_name)
+    obst = [prepare_mesh(o, name=f"{part_name} obstacle {i}") for i, o in enumerate(obstacles)]
+    closed = bool(part.is_watertight and part.is_winding_consistent)
+    rng = np.random.default_rng(cfg.seed)
+    lap("prepare")
+
+    facets = cluster_facets(part, angle_deg=cfg.facet_angle_deg, min_area=cfg.min_facet_area)
+    lap("facets")
+    samples = sample_contacts(
+        part,
+        facets,
+        spacing=cfg.sample_spacing,
+        max_samples=cfg.max_samples,
+        boundary_margin=cfg.boundary_margin,
+        rng=rng,
+    )
+    lap("sampling")
+
+    wmin, wmax = cfg.width_limits(gripper.stroke)
+    scene = RayScene([part])
+    pairs = find_pairs(
+        scene,
+        samples.points,
+        samples.normals,
+        samples.faces,
+        mu=cfg.friction_coefficient,
+        min_width=wmin,
+        max_width=wmax,
+    )
+    pairs = dedupe_pairs(pairs, radius=0.5 * samples.spacing)
+    lap("rays")
+
+    T, pair_idx, depth = sweep_poses(
+        pairs.p1,
+        pairs.p2,
+        rotation_steps=cfg.rotation_steps,
+        depth_offsets=cfg.depth_offsets,
+        tcp_offset=gripper.tcp_offset,
+    )
+    width = pairs.width[pair_idx]
+    opening = np.minimum(width + cfg.opening_clearance, gripper.stroke)
+    mid = 0.5 * (pairs.p1 + pairs.p2)[pair_idx]
+    lap("poses")
+
+    checker = GripperCollisionChecker(
+        part, obst, gripper=gripper, part_closed=closed, part_scene=scene
+    )
+    stats = CollisionStats()
+    interior = mid if closed else None
+    bad = checker.colliding(T, opening, interior_points=interior, stats=stats)
+    if cfg.approach_distance > 0 and (~bad).any():
+        ok = np.flatnonzero(~bad)
+        T_pre = retreat(T[ok], cfg.approach_distance)
+        bad[ok] |= checker.colliding(T_pre, opening[ok], stats=stats)
+    if not all(is_mirror_symmetric(gripper, float(w)) for w in (0.0, gripper.stroke)):
+        raise MeshError("the gripper's collision boxes are not symmetric under the finger swap")
+    free = np.flatnonzero(~bad)
+    lap("collision")
+
+    T, pair_idx, depth, width, opening = (
+        T[free],
+        pair_idx[free],
+        depth[free],
+        width[free],
+        opening[free],
+    )
+    p1, p2 = pairs.p1[pair_idx], pairs.p2[pair_idx]
+    n1, n2 = pairs.n1[pair_idx], pairs.n2[pair_idx]
+    c1, c2 = cone_cosines(p1, n1, p2, n2)
+    com = np.asarray(part.center_mass if closed else part.centroid, dtype=float)
+    radius = float(np.linalg.norm(part.vertices - com, axis=1).max())
+    R_wp = np.eye(3) if R_world_part is None else np.asarray(R_world_part, float)
+    preferred = R_wp.T @ np.asarray(cfg.preferred_approach, float)
+    pad_area = 2.0 * gripper.finger_half[1] * gripper.pad_depth
+    terms = {
+        "alignment": scoring.alignment_term(c1, c2, float(np.cos(cfg.cone_half_angle))),
+        "center_of_mass": scoring.center_of_mass_term(p1, p2, com, radius),
+        "facet_area": scoring.facet_area_term(
+            facets.face_area_max[pairs.face1[pair_idx]],
+            facets.face_area_max[pairs.face2[pair_idx]],
+            pad_area,
+        ),
+        "approach": scoring.approach_term(T[:, :3, 2], preferred),
+    }
+    quality = scoring.combine(terms, cfg.weights) * scoring.depth_factor(
+        depth, 0.5 * gripper.pad_depth
+    )
+    order = np.argsort(-quality, kind="stable")[: cfg.max_candidates]
+    lap("scoring")
+
+    n = len(order)
+    rows = np.repeat(order, 2)
+    twin = np.tile([0, 1], n)
+    T_out = T[rows].copy()
+    T_out[twin == 1] = T_out[twin == 1] @ FLIP_Z
+    cont = np.stack([p1[rows], p2[rows]], axis=1)
+    norm = np.stack([n1[rows], n2[rows]], axis=1)
+    cont[twin == 1] = cont[twin == 1][:, ::-1]
+    norm[twin == 1] = norm[twin == 1][:, ::-1]
+    meta = {
+        "planner_version": PLANNER_VERSION,
+        "config": cfg.to_dict(),
+        "closed_mesh": closed,
+        "faces": len(part.faces),
+        "obstacles": len(obst),
+        "counts": {
+            "facets": len(facets),
+            "samples": len(samples),
+            "spacing_m": samples.spacing,
+            "pairs": len(pairs),
+            "poses": len(bad),
+            "collision_free": len(free),
+            "rejected_palm_ray": stats.palm_ray,
+            "rejected_lattice": stats.lattice,
+            "checked_fcl": stats.fcl_checked,
+            "rejected_fcl": stats.fcl,
+            "rejected_containment": stats.containment,
+            "grasps": n,
+        },
+        "timings_s": timings,
+    }
+    lap("output")
+    meta["timings_s"] = dict(timings)
+    return GraspSet(
+        T_part_gripper=T_out,
+        width=width[rows],
+        opening=opening[rows],
+        contacts=cont,
+        normals=norm,
+        quality=quality[rows],
+        grasp_id=np.repeat(np.arange(n), 2).astype(np.int64),
+        finger_order=twin.astype(np.int64),
+        depth_offset=depth[rows],
+        part=part_name,
+        meta=meta,
+    )
+
+
+class GraspPlanner:
+    """`plan_grasps` with its settings and a cache (memory, plus disk if `cache_dir`).
+
+    >>> planner = GraspPlanner(GraspPlannerConfig(rotation_steps=8))
+    >>> grasps = planner.plan(trimesh.creation.box((0.04, 0.03, 0.1)))  # doctest: +SKIP
+    """
+
+    def __init__(
+        self,
+        config: GraspPlannerConfig | None = None,
+        *,
+        gripper: HandEGeometry = HANDE,
+        cache_dir: str | Path | None = None,
+        cache: GraspCache | None = None,
+    ) -> None:
+        self.config = config or GraspPlannerConfig()
+        self.gripper = gripper
+        self.cache = cache if cache is not None else GraspCache(cache_dir)
+
+    def plan(
+        self,
+        mesh: trimesh.Trimesh,
+        *,
+        obstacles: Sequence[trimesh.Trimesh] = (),
+        R_world_part: F64 | None = None,
+        part_name: str = "part",
+        use_cache: bool = True,
+    ) -> GraspSet:
+        """Cached `plan_grasps`; `meta["cache"]` says "memory", "disk" or "miss"."""
+        R = np.eye(3) if R_world_part is None else np.asarray(R_world_part, float)
+        key = cache_key(
+            mesh,
+            obstacles,
+            self.gripper,
+            self.config,
+            {"R_world_part": np.round(R, 9).tolist(), "part": part_name},
+        )
+        before = dict(self.cache.hits)
+        if use_cache:
+            hit = self.cache.get(key)
+            if hit is not None:
+                source = "memory" if self.cache.hits["memory"] > before["memory"] else "disk"
+                return GraspSet(
+                    **{k: getattr(hit, k) for k in hit.__dataclass_fields__ if k != "meta"},
+                    meta={**hit.meta, "cache": source, "cache_key": key},
+                )
+        gs = plan_grasps(
+            mesh,
+            obstacles=obstacles,
+            config=self.config,
+            gripper=self.gripper,
+            R_world_part=R,
+            part_name=part_name,
+        )
+        gs.meta["cache_key"] = key
+        if use_cache:
+            self.cache.put(key, gs)
+        return GraspSet(
+            **{k: getattr(gs, k) for k in gs.__dataclass_fields__ if k != "meta"},
+            meta={**gs.meta, "cache": "miss"},
+        )
