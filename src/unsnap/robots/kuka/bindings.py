@@ -1,0 +1,138 @@
+"""Glue to an FRI client library with pyFRI's API (lbr-stack/pyfri: `LBRClient`,
+`ClientApplication(client)`, `connect(port, host)`, `step()`), and the FRI loop that runs
+our `FRICycle` inside it, in a thread or a child process.
+
+KUKA's FRI client SDK may only be used with KUKA robots and is never vendored; pyFRI wraps it
+and is built from source by the user, so it is imported lazily and only here.
+"""
+
+from __future__ import annotations
+
+import importlib
+import logging
+import traceback
+from typing import Any, Protocol
+
+from numpy.typing import ArrayLike
+
+from unsnap.errors import MissingDependencyError, UnsnapError
+from unsnap.robots.kuka.config import FRIConfig
+from unsnap.robots.kuka.cycle import FRICycle
+from unsnap.robots.kuka.exchange import ERR_BINDINGS_MISSING, Exchange
+from unsnap.robots.kuka.guard import GuardLimits
+from unsnap.robots.kuka.session import SessionState
+from unsnap.robots.kuka.wrench import ExternalWrenchEstimator
+
+log = logging.getLogger(__name__)
+
+PYFRI_MODULES = ("pyfri", "pyFRI")  # the package's name in current and older releases
+
+
+class FRIBindingsMissingError(MissingDependencyError):
+    """pyFRI is not importable. It is not on PyPI: it wraps KUKA's FRI client SDK, which the
+    user builds from source with their own copy of the SDK."""
+
+    def __init__(self) -> None:
+        UnsnapError.__init__(
+            self,
+            "The KUKA iiwa FRI adapter needs the Python FRI bindings (pyFRI, module 'pyfri'), "
+            "which are not installed. They are not on PyPI: build them from source with the "
+            "FRI client SDK of your Sunrise version (see https://github.com/lbr-stack/pyfri: "
+            "clone it with its submodules, then `pip install .` in this environment). "
+            "Use `--robot sim` to run without the robot.",
+        )
+        self.package = "pyfri"
+        self.extra = ""
+
+
+class FRISource(Protocol):
+    """Where the FRI loop gets its bindings from (picklable, for the process runner)."""
+
+    def load(self) -> Any: ...
+
+
+class PyFRISource:
+    """The real pyFRI bindings."""
+
+    def load(self) -> Any:
+        return import_pyfri()
+
+
+def import_pyfri() -> Any:
+    for name in PYFRI_MODULES:
+        try:
+            return importlib.import_module(name)
+        except ImportError:
+            continue
+    raise FRIBindingsMissingError()
+
+
+def make_client(fri: Any, cycle: FRICycle) -> Any:
+    """An instance of a subclass of `fri.LBRClient` whose callbacks call `cycle`."""
+
+    class _Client(fri.LBRClient):
+        def __init__(self) -> None:
+            super().__init__()  # pybind11 needs the base constructed
+
+        def onStateChange(self, old_state: Any, new_state: Any) -> None:
+            cycle.on_state_change(self, old_state, new_state)
+
+        def monitor(self) -> None:
+            cycle.monitor(self)
+
+        def waitForCommand(self) -> None:
+            cycle.wait_for_command(self)
+
+        def command(self) -> None:
+            cycle.command(self)
+
+    return _Client()
+
+
+def run_fri_loop(
+    config: FRIConfig,
+    exchange: Exchange,
+    source: FRISource,
+    limits: GuardLimits,
+    R_world_base: ArrayLike | None = None,
+    cycle_out: list[FRICycle] | None = None,
+) -> None:
+    """Connect, then step FRI until the front end asks to stop, the connection drops, or the
+    robot ends the session (IDLE). Errors end up in `exchange.error()`; never raises."""
+    app = None
+    try:
+        fri = source.load()
+        estimator = ExternalWrenchEstimator(
+            config.wrench, dt=config.sample_time, R_world_base=R_world_base
+        )
+        cycle = FRICycle(config, exchange, limits=limits, estimator=estimator)
+        if cycle_out is not None:
+            cycle_out.append(cycle)
+        client = make_client(fri, cycle)
+        app = fri.ClientApplication(client)
+        if not app.connect(config.port, config.host):
+            exchange.set_error(f"FRI connect to {config.host}:{config.port} failed")
+            return
+        seen_session = False
+        while not exchange.stop_requested:
+            if not app.step():
+                exchange.set_error("the FRI connection closed (step() returned False)")
+                break
+            state = SessionState.of(client.robotState().getSessionState())
+            if state != SessionState.IDLE:
+                seen_session = True
+            elif seen_session:
+                exchange.set_error("the robot ended the FRI session (IDLE)")
+                break
+    except FRIBindingsMissingError as exc:
+        exchange.set_error(str(exc), ERR_BINDINGS_MISSING)
+    except Exception as exc:
+        log.error("FRI loop failed: %s", traceback.format_exc())
+        exchange.set_error(f"FRI loop failed: {type(exc).__name__}: {exc}")
+    finally:
+        if app is not None:
+            try:
+                app.disconnect()
+            except Exception as exc:
+                log.warning("FRI disconnect failed: %s", exc)
+        exchange.set(exited=1.0)
