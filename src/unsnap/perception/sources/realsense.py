@@ -1,0 +1,140 @@
+"""Intel RealSense (D400 family and alike) through `pyrealsense2`, depth aligned to colour.
+
+`pyrealsense2` is an optional extra (``pip install 'unsnap[realsense]'``), imported only
+when the camera starts.
+"""
+
+from __future__ import annotations
+
+import time
+from typing import Any
+
+import numpy as np
+
+from unsnap.errors import HardwareError, MissingDependencyError
+from unsnap.perception.camera import CameraSource
+from unsnap.perception.frame import CameraFrame
+from unsnap.perception.intrinsics import CameraIntrinsics
+
+_MODEL_NAMES = {
+    "none": "none",
+    "brown_conrady": "brown_conrady",
+    "inverse_brown_conrady": "inverse_brown_conrady",
+    "modified_brown_conrady": "modified_brown_conrady",
+}
+
+
+def _import_rs() -> Any:
+    try:
+        import pyrealsense2 as rs
+    except ImportError:
+        raise MissingDependencyError(
+            "pyrealsense2", "realsense", "The RealSense camera source"
+        ) from None
+    return rs
+
+
+def intrinsics_from_rs(intr: Any) -> CameraIntrinsics:
+    """`rs.intrinsics` -> `CameraIntrinsics` (RealSense pixel coordinates are pixel-centred)."""
+    model = str(intr.model).split(".")[-1]
+    if model not in _MODEL_NAMES:
+        coeffs = [float(c) for c in intr.coeffs]
+        if any(coeffs):
+            raise HardwareError(f"RealSense distortion model {model!r} is not supported")
+        model = "none"
+    return CameraIntrinsics(
+        width=int(intr.width),
+        height=int(intr.height),
+        fx=float(intr.fx),
+        fy=float(intr.fy),
+        cx=float(intr.ppx),
+        cy=float(intr.ppy),
+        model=_MODEL_NAMES[model],
+        coeffs=tuple(float(c) for c in intr.coeffs) if model != "none" else (),
+    )
+
+
+class RealSenseCamera(CameraSource):
+    """RealSense colour + depth, depth aligned to the colour stream (`rs.align`).
+
+    Args:
+        serial: device serial number; None takes the first connected device.
+        width, height: colour and depth resolution [px].
+        fps: frame rate [Hz] (6, 15, 30, 60 on most models).
+        timeout_s: how long `read` waits for a frame [s].
+    """
+
+    def __init__(
+        self,
+        serial: str | None = None,
+        *,
+        width: int = 640,
+        height: int = 480,
+        fps: int = 30,
+        timeout_s: float = 1.0,
+    ) -> None:
+        super().__init__()
+        self.serial = serial
+        self.width, self.height, self.fps = int(width), int(height), int(fps)
+        self.timeout_s = timeout_s
+        self._pipeline: Any = None
+        self._align: Any = None
+        self._depth_scale = 0.001
+        self._intrinsics: CameraIntrinsics | None = None
+
+    @property
+    def intrinsics(self) -> CameraIntrinsics:
+        if self._intrinsics is None:
+            raise HardwareError("RealSense intrinsics are known only after start()")
+        return self._intrinsics
+
+    def _start(self) -> None:
+        rs = _import_rs()
+        devices = rs.context().query_devices()
+        if len(devices) == 0:
+            raise HardwareError(
+                "no RealSense device connected (check the USB 3 cable and udev rules)"
+            )
+        config = rs.config()
+        if self.serial:
+            config.enable_device(self.serial)
+        config.enable_stream(rs.stream.color, self.width, self.height, rs.format.rgb8, self.fps)
+        config.enable_stream(rs.stream.depth, self.width, self.height, rs.format.z16, self.fps)
+        pipeline = rs.pipeline()
+        try:
+            profile = pipeline.start(config)
+        except RuntimeError as e:
+            raise HardwareError(
+                f"RealSense failed to start {self.width}x{self.height}@{self.fps}: {e}"
+            ) from None
+        self._depth_scale = float(profile.get_device().first_depth_sensor().get_depth_scale())
+        color_profile = profile.get_stream(rs.stream.color).as_video_stream_profile()
+        # After aligning depth to colour, both images share the colour stream's intrinsics.
+        self._intrinsics = intrinsics_from_rs(color_profile.get_intrinsics())
+        self._align = rs.align(rs.stream.color)
+        self._pipeline = pipeline
+
+    def _stop(self) -> None:
+        if self._pipeline is not None:
+            try:
+                self._pipeline.stop()
+            finally:
+                self._pipeline = None
+
+    def _read(self) -> CameraFrame | None:
+        try:
+            frames = self._pipeline.wait_for_frames(int(self.timeout_s * 1000))
+        except RuntimeError as e:
+            raise HardwareError(
+                f"RealSense delivered no frame in {self.timeout_s:g} s: {e}"
+            ) from None
+        t = time.monotonic()
+        aligned = self._align.process(frames)
+        color_frame = aligned.get_color_frame()
+        depth_frame = aligned.get_depth_frame()
+        if not color_frame or not depth_frame:
+            raise HardwareError("RealSense frame set lacks colour or depth")
+        color = np.ascontiguousarray(np.asanyarray(color_frame.get_data()), dtype=np.uint8)
+        raw = np.asanyarray(depth_frame.get_data())
+        depth = raw.astype(np.float32) * np.float32(self._depth_scale)
+        return CameraFrame(timestamp_s=t, color=color, depth_m=depth, intrinsics=self.intrinsics)
