@@ -176,10 +176,13 @@ class ViserScene:
 
     def remove(self, name: str) -> None:
         prefix = name.rstrip("/") + "/"
-        for n in [n for n in self._handles if n == name or n.startswith(prefix)]:
+        removed: list[str] = []
+        for n in sorted((n for n in self._handles if n == name or n.startswith(prefix)), key=len):
             h = self._handles.pop(n)
-            with contextlib.suppress(Exception):  # already gone with its parent
+            # viser removes a node's children with it; removing them again only warns.
+            if not any(n.startswith(r + "/") for r in removed):
                 h.remove()
+                removed.append(n)
 
     def atomic(self) -> contextlib.AbstractContextManager[None]:
         ctx: contextlib.AbstractContextManager[None] = self._server.atomic()
