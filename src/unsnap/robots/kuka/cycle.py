@@ -62,6 +62,8 @@ class FRICycle:
         self.cycle_time_sum = 0.0
         self.period_max = 0.0
         self.timings = np.zeros(TIMING_WINDOW)  # ring buffer of compute times [s]
+        self.periods = np.zeros(TIMING_WINDOW)  # ring buffer of callback-to-callback times [s]
+        self._n_periods = 0
         self._t_prev_start: float | None = None
         self._q_prev: F64 | None = None
         self._t_prev: float | None = None
@@ -141,7 +143,10 @@ class FRICycle:
     def _start(self) -> float:
         t0 = self._clock()
         if self._t_prev_start is not None:
-            self.period_max = max(self.period_max, t0 - self._t_prev_start)
+            p = t0 - self._t_prev_start
+            self.period_max = max(self.period_max, p)
+            self.periods[self._n_periods % TIMING_WINDOW] = p
+            self._n_periods += 1
         self._t_prev_start = t0
         return t0
 
@@ -191,3 +196,8 @@ class FRICycle:
         """Compute times of the last cycles [s] (up to TIMING_WINDOW)."""
         n = min(self.cycles, TIMING_WINDOW)
         return self.timings[:n].copy()
+
+    def recent_periods(self) -> F64:
+        """Times between the starts of consecutive callbacks [s] (up to TIMING_WINDOW)."""
+        n = min(self._n_periods, TIMING_WINDOW)
+        return self.periods[:n].copy()
