@@ -33,11 +33,12 @@ def _model() -> HandESimModel:
     return HandESimModel(activation_time=0.03, t0=time.monotonic())
 
 
-@pytest.fixture(params=["tcp", "serial"])
+@pytest.fixture(params=["tcp", "modbus_tcp", "serial"])
 def bench(request) -> Iterator[Bench]:
-    if request.param == "tcp":
-        with SimulatedHandE(_model()) as sim:
-            yield Bench(sim, HandEConfig(transport="tcp", host="127.0.0.1", port=sim.port))
+    if request.param != "serial":
+        with SimulatedHandE(_model(), transport=request.param) as sim:
+            cfg = HandEConfig(transport=request.param, host="127.0.0.1", port=sim.port)
+            yield Bench(sim, cfg)
     else:
         with (
             PtyPair() as pair,

@@ -40,8 +40,9 @@ class HandECalibrationConfig(BaseModel):
 class HandEConfig(BaseModel):
     """How to reach one Hand-E and how to drive it.
 
-    transport: "serial" (RS-485 adapter, Modbus RTU) or "tcp" (Modbus RTU frames over a TCP
-    socket, for serial-to-Ethernet converters). timeout [s] per transaction; poll_rate_hz:
+    transport: "serial" (RS-485 adapter, Modbus RTU), "tcp" (Modbus RTU frames over a TCP
+    socket, for transparent serial-to-Ethernet converters) or "modbus_tcp" (Modbus TCP, for
+    gateways that translate to RTU; `slave_id` is the unit id they forward to). timeout [s] per transaction; poll_rate_hz:
     bus transactions per second (the manual allows at most 200). read_function 4 (input
     registers, the manual's FC04) or 3 (holding registers, newer manuals' FC03).
     combined_read_write: send a command and read the status in one FC23 transaction.
@@ -51,7 +52,7 @@ class HandEConfig(BaseModel):
 
     model_config = ConfigDict(frozen=True, extra="forbid")
 
-    transport: Literal["serial", "tcp"] = "serial"
+    transport: Literal["serial", "tcp", "modbus_tcp"] = "serial"
     serial_device: str | None = "/dev/ttyUSB0"
     baudrate: int = DEFAULT_BAUDRATE
     host: str | None = None
@@ -73,8 +74,8 @@ class HandEConfig(BaseModel):
             raise ValueError(f"baudrate {self.baudrate} is not one of {BAUDRATES}")
         if self.transport == "serial" and not self.serial_device:
             raise ValueError("transport 'serial' needs serial_device (e.g. /dev/ttyUSB0)")
-        if self.transport == "tcp" and not self.host:
-            raise ValueError("transport 'tcp' needs host (the converter's address)")
+        if self.transport != "serial" and not self.host:
+            raise ValueError(f"transport {self.transport!r} needs host (the converter's address)")
         if self.stale_timeout <= 1.0 / self.poll_rate_hz:
             raise ValueError(
                 f"stale_timeout {self.stale_timeout} s must exceed one poll period "
@@ -87,4 +88,6 @@ class HandEConfig(BaseModel):
         """Human-readable address, for logs and error messages."""
         if self.transport == "tcp":
             return f"tcp://{self.host}:{self.port} (RTU framing) slave {self.slave_id}"
+        if self.transport == "modbus_tcp":
+            return f"modbus-tcp://{self.host}:{self.port} unit {self.slave_id}"
         return f"{self.serial_device} @ {self.baudrate} 8N1 slave {self.slave_id}"

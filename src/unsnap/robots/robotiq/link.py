@@ -1,5 +1,5 @@
-"""The Modbus RTU link to one Hand-E (pymodbus, imported lazily): serial RS-485 or RTU frames
-over TCP, one request at a time, at most 200 requests per second. Not thread-safe: one
+"""The Modbus link to one Hand-E (pymodbus, imported lazily): RTU on a serial RS-485 line,
+RTU frames over TCP, or Modbus TCP to a gateway; one request at a time, at most 200 requests per second. Not thread-safe: one
 owner (the `HandE` bus worker) talks through it."""
 
 from __future__ import annotations
@@ -54,11 +54,11 @@ class ModbusLink:
         from pymodbus.client import ModbusSerialClient, ModbusTcpClient
 
         c = self.config
-        if c.transport == "tcp":
+        if c.transport in ("tcp", "modbus_tcp"):
             client: Any = ModbusTcpClient(
                 str(c.host),
                 port=c.port,
-                framer=FramerType.RTU,
+                framer=FramerType.RTU if c.transport == "tcp" else FramerType.SOCKET,
                 timeout=c.timeout,
                 retries=c.retries,
                 trace_packet=self._trace,

@@ -31,8 +31,9 @@ log = logging.getLogger(__name__)
 
 
 class SimulatedHandE:
-    """transport "tcp" (host, port; port 0 picks a free one, see `.port`) or "serial"
-    (serial_device, baudrate). Requests for another slave id go unanswered, as on RS-485.
+    """transport "tcp" (RTU frames over TCP: host, port; port 0 picks a free one, see
+    `.port`), "modbus_tcp" (Modbus TCP framing, like a gateway) or "serial" (serial_device,
+    baudrate). Requests for another slave id go unanswered, as on RS-485.
     World-side methods (`place_object`, `inject_fault`, ...) are thread-safe."""
 
     def __init__(
@@ -48,8 +49,10 @@ class SimulatedHandE:
         trace_packet: TracePacket | None = None,
         clock: Callable[[], float] = time.monotonic,
     ):
-        if transport not in ("tcp", "serial"):
-            raise ValueError(f"transport must be 'tcp' or 'serial', got {transport!r}")
+        if transport not in ("tcp", "modbus_tcp", "serial"):
+            raise ValueError(
+                f"transport must be 'tcp', 'modbus_tcp' or 'serial', got {transport!r}"
+            )
         if transport == "serial" and not serial_device:
             raise ValueError("transport 'serial' needs serial_device")
         self.model = model or HandESimModel(t0=clock())
@@ -99,8 +102,8 @@ class SimulatedHandE:
 
     @property
     def address(self) -> str:
-        if self.transport == "tcp":
-            return f"tcp://{self.host}:{self.port}"
+        if self.transport != "serial":
+            return f"{self.transport}://{self.host}:{self.port}"
         return f"{self.serial_device} @ {self.baudrate}"
 
     # ------------------------------------------------------------------ world side
@@ -185,10 +188,10 @@ class SimulatedHandE:
 
         async def main() -> None:
             device = self._device()
-            if self.transport == "tcp":
+            if self.transport != "serial":
                 server: Any = ModbusTcpServer(
                     device,
-                    framer=FramerType.RTU,
+                    framer=FramerType.RTU if self.transport == "tcp" else FramerType.SOCKET,
                     address=(self.host, self.port),
                     ignore_missing_devices=True,
                     trace_packet=self._trace,
@@ -207,7 +210,7 @@ class SimulatedHandE:
                 )
             self._server = server
             await server.serve_forever(background=True)
-            if self.transport == "tcp" and server.transport is not None:
+            if self.transport != "serial" and server.transport is not None:
                 self.port = int(server.transport.sockets[0].getsockname()[1])
             self._ready.set()
             await server.serving
