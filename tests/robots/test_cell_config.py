@@ -12,6 +12,7 @@ from unsnap.errors import ConfigError
 from unsnap.robots.cell_config import (
     EXAMPLE_CELL_YAML,
     build_arm,
+    build_backends,
     build_gripper,
     example_cell,
     load_cell_file,
@@ -138,3 +139,23 @@ def test_unreadable_and_malformed_files(tmp_path):
     p.write_text("arms: [unclosed")
     with pytest.raises(ConfigError, match="not valid YAML"):
         load_cell_file(p)
+
+
+def test_backends_for_each_combination():
+    from unsnap.robots.sim.cell import CellConfig
+    from unsnap.robots.sim.sim import SimCell
+
+    cell = example_cell()
+    sim = SimCell(CellConfig(arms=sim_mounts(cell)))
+    robots, grippers = build_backends(cell, robot="sim", gripper="sim", sim=sim)
+    assert robots["left"] is sim.arms["left"] and grippers["right"] is sim.grippers["right"]
+    robots, grippers = build_backends(cell, robot="iiwa", gripper="hande")
+    assert isinstance(robots["right"], IiwaFRI) and isinstance(grippers["left"], HandE)
+    robots, grippers = build_backends(cell, robot="sim", gripper="hande", sim=sim)
+    assert robots["left"] is sim.arms["left"] and isinstance(grippers["left"], HandE)
+    with pytest.raises(ConfigError, match="needs simulated arms"):
+        build_backends(cell, robot="iiwa", gripper="sim", sim=sim)
+    with pytest.raises(ConfigError, match="need a SimCell"):
+        build_backends(cell, robot="sim", gripper="sim")
+    with pytest.raises(ConfigError, match="unknown robot"):
+        build_backends(cell, robot="ur5", gripper="hande")  # type: ignore[arg-type]

@@ -11,7 +11,7 @@ from __future__ import annotations
 
 import math
 from pathlib import Path
-from typing import Any
+from typing import Any, Literal
 
 import numpy as np
 import yaml
@@ -241,3 +241,37 @@ def sim_mounts(cell: CellFile) -> tuple[Any, ...]:
         x, y, z = a.base.position
         out.append(ArmMount(n, (float(x), float(y), float(z)), yaw))
     return tuple(out)
+
+
+def build_backends(
+    cell: CellFile,
+    *,
+    robot: Literal["sim", "iiwa"],
+    gripper: Literal["sim", "hande"],
+    sim: Any = None,
+) -> tuple[dict[str, Any], dict[str, Any]]:
+    """({arm name: Robot}, {arm name: Gripper}) for `unsnap teleop --robot R --gripper G`.
+
+    "sim" backends come from `sim`, a `SimCell` built with `CellConfig(arms=sim_mounts(cell))`
+    (required when either is "sim"). A simulated gripper needs simulated arms; real Hand-Es
+    on simulated arms are allowed (bench tests of the grippers). Nothing is connected yet.
+    """
+    if robot not in ("sim", "iiwa"):
+        raise ConfigError(f"unknown robot backend {robot!r}; use 'sim' or 'iiwa'", field="robot")
+    if gripper not in ("sim", "hande"):
+        raise ConfigError(
+            f"unknown gripper backend {gripper!r}; use 'sim' or 'hande'", field="gripper"
+        )
+    if gripper == "sim" and robot != "sim":
+        raise ConfigError("a simulated gripper needs simulated arms (--robot sim)", field="gripper")
+    if "sim" in (robot, gripper) and sim is None:
+        raise ConfigError("the sim backends need a SimCell (sim=...)", field="sim")
+    names = list(cell.arms)
+    if sim is not None and "sim" in (robot, gripper) and set(sim.arms) != set(names):
+        raise ConfigError(
+            f"the SimCell's arms {sorted(sim.arms)} differ from the cell file's {sorted(names)}",
+            field="arms",
+        )
+    robots = {n: (sim.arms[n] if robot == "sim" else build_arm(cell, n)) for n in names}
+    grippers = {n: (sim.grippers[n] if gripper == "sim" else build_gripper(cell, n)) for n in names}
+    return robots, grippers
