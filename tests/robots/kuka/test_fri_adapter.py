@@ -257,6 +257,16 @@ def test_sample_time_mismatch_is_reported():
     arm.disconnect()
 
 
+def test_guard_follows_the_robots_sample_time_when_the_cell_file_is_wrong():
+    cfg = FRIConfig(runner="thread", sample_time=0.005)
+    h = Harness(script((S.COMMANDING_WAIT, 0.01), (S.COMMANDING_ACTIVE, 1.0), dt=0.001), cfg)
+    h.run_until(S.COMMANDING_ACTIVE)
+    h.arm.send_joint_command(h.arm.read_state().q + 1.0)
+    h.step(300)
+    assert h.robot.violations == []  # speed checked per 1 ms cycle, not per 5 ms
+    assert "sample time" in h.arm.error()
+
+
 def test_missing_pyfri_explains_building_from_source(monkeypatch):
     monkeypatch.setitem(sys.modules, "pyfri", None)
     monkeypatch.setitem(sys.modules, "pyFRI", None)

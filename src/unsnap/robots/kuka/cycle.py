@@ -152,14 +152,18 @@ class FRICycle:
 
     def _observe(self, state: Any) -> tuple[F64, F64, float]:
         st = float(state.getSampleTime())
-        if abs(st - self.config.sample_time) > 1e-6 and not self._mismatch_logged:
+        if abs(st - self.guard.dt) > 1e-9 and st > 0:
+            # the robot's period rules: per-cycle speed limits must hold in real time
             msg = (
                 f"the robot's FRI sample time is {st:g} s but the cell file says "
-                f"{self.config.sample_time:g} s; fix the cell file"
+                f"{self.config.sample_time:g} s; using the robot's, fix the cell file"
             )
-            log.error(msg)
-            self.ex.set_error(msg)
-            self._mismatch_logged = True
+            if not self._mismatch_logged:
+                log.error(msg)
+                self.ex.set_error(msg)
+                self._mismatch_logged = True
+            self.guard.dt = st
+            self.estimator.set_dt(st)
         self.sample_time = st
         self.session = SessionState.of(state.getSessionState())
         self.quality = int(state.getConnectionQuality())

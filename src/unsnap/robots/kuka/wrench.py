@@ -103,7 +103,7 @@ class ExternalWrenchEstimator:
         self.config = config or WrenchEstimateConfig()
         self.kin = kinematics or IiwaKinematics()
         self.R_world_base = np.eye(3) if R_world_base is None else np.asarray(R_world_base, float)
-        self.alpha = 1.0 - math.exp(-2.0 * math.pi * self.config.cutoff_hz * dt)
+        self.set_dt(dt)
         self.tool = ToolLoadCompensation(
             mass=self.config.tool_mass, com=np.asarray(self.config.tool_com, dtype=float)
         )
@@ -112,6 +112,10 @@ class ExternalWrenchEstimator:
         self._filtered: F64 | None = None
         self.last_raw = np.zeros(6)
         self.last_external = np.zeros(6)
+
+    def set_dt(self, dt: float) -> None:
+        """Cycle time [s]; the low-pass coefficient follows (exact first-order discretisation)."""
+        self.alpha = 1.0 - math.exp(-2.0 * math.pi * self.config.cutoff_hz * dt)
 
     def reset(self) -> None:
         self._filtered = None
