@@ -72,9 +72,9 @@ def test_wire_bytes_match_the_manual_examples(tcp_sim: SimulatedHandE):
     got = [f for s, f in b.frames if not s]
     # requests, with their CRCs, exactly as printed in the Hand-E manual
     assert bytes.fromhex("090407D00003B1CE") in sent  # read 3 status registers (FC04)
-    assert bytes.fromhex("091003E800030600000000000073 30".replace(" ", "")) in sent  # reset
-    assert bytes.fromhex("091003E8000306010000000000 72E1".replace(" ", "")) in sent  # activate
-    assert bytes.fromhex("091003E80003013 0".replace(" ", "")) in got  # FC16 reply
+    assert bytes.fromhex("09 10 03E8 0003 06 000000000000 7330") in sent  # reset
+    assert bytes.fromhex("09 10 03E8 0003 06 010000000000 72E1") in sent  # activate
+    assert bytes.fromhex("09 10 03E8 0003 0130") in got  # FC16 reply
     close_req = [f for f in sent if f[:7] == bytes.fromhex("091003E8000306")][-1]
     assert close_req[7:13] == bytes.fromhex("090000FFFFFF")
     # the final status: activated, go, gOBJ 3, echo 0xFF, fully closed at 230 counts
