@@ -297,3 +297,12 @@ def test_end_to_end_process_runner():
         assert arm.read_state().q_cmd == pytest.approx(q0 + 0.1, abs=1e-6)
         snap = arm.snapshot()
         assert snap.overruns <= 0.05 * snap.cycles  # a shared CI machine may preempt a few
+
+
+def test_realtime_priority_request_is_harmless_without_permission():
+    src = FakeFRISource(FakeRobotScript(phases=default_phases(0.05)))
+    arm = IiwaFRI(FRIConfig(runner="thread", sample_time=0.005, realtime_priority=10), source=src)
+    arm.connect()
+    time.sleep(0.05)
+    arm.disconnect()
+    assert src.last is not None and src.last.robot.k > 5

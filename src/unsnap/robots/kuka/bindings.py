@@ -89,6 +89,17 @@ def make_client(fri: Any, cycle: FRICycle) -> Any:
     return _Client()
 
 
+def _raise_priority(priority: int) -> None:
+    """SCHED_FIFO for the calling thread (Linux); a warning where that is not allowed."""
+    import os
+
+    try:
+        os.sched_setscheduler(0, os.SCHED_FIFO, os.sched_param(priority))
+        log.info("FRI loop runs with SCHED_FIFO priority %d", priority)
+    except (AttributeError, OSError) as exc:
+        log.warning("cannot set SCHED_FIFO priority %d for the FRI loop: %s", priority, exc)
+
+
 def run_fri_loop(
     config: FRIConfig,
     exchange: Exchange,
@@ -101,6 +112,8 @@ def run_fri_loop(
     robot ends the session (IDLE). Errors end up in `exchange.error()`; never raises."""
     app = None
     try:
+        if config.realtime_priority is not None:
+            _raise_priority(config.realtime_priority)
         fri = source.load()
         estimator = ExternalWrenchEstimator(
             config.wrench, dt=config.sample_time, R_world_base=R_world_base

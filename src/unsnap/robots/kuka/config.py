@@ -53,7 +53,9 @@ class FRIConfig(BaseModel):
     stale_timeout [s]: a state older than this is an error. command_timeout [s]: a goal
     older than this is dropped and the arm brakes to a stop. position_margin [rad]: the
     command guard stays this far inside the joint limits; velocity_scale: fraction of the
-    rated joint speeds it allows; max_acceleration [rad/s^2].
+    rated joint speeds it allows; max_acceleration [rad/s^2]. realtime_priority: SCHED_FIFO
+    priority (1-99) for the FRI loop's process, or None; needs CAP_SYS_NICE (or an rtprio
+    limit), else a warning is logged and the loop runs at normal priority.
     """
 
     model_config = ConfigDict(frozen=True, extra="forbid")
@@ -68,6 +70,7 @@ class FRIConfig(BaseModel):
     position_margin: float = Field(default=0.035, ge=0.0, le=0.5)
     velocity_scale: float = Field(default=0.9, gt=0.0, le=1.0)
     max_acceleration: float = Field(default=6.0, gt=0.0, le=100.0)
+    realtime_priority: int | None = Field(default=None, ge=1, le=99)
     wrench: WrenchEstimateConfig = WrenchEstimateConfig()
 
     @field_validator("sample_time")
