@@ -17,6 +17,7 @@ from __future__ import annotations
 
 from collections.abc import Sequence
 from dataclasses import dataclass, field
+from typing import Any
 
 import numpy as np
 import trimesh
@@ -136,16 +137,9 @@ class GripperCollisionChecker:
         self.part_scene = part_scene if part_scene is not None else RayScene([part])
         self.all_scene = RayScene(self.meshes) if obstacles else self.part_scene
         self.scenes = [self.part_scene, *(RayScene([m]) for m in obstacles)]
-        self._bvh = []
-        for m in self.meshes:
-            bvh = fcl.BVHModel()
-            bvh.beginModel(len(m.vertices), len(m.faces))
-            bvh.addSubModel(np.asarray(m.vertices, float), np.asarray(m.faces, np.int64))
-            bvh.endModel()
-            self._bvh.append(fcl.CollisionObject(bvh, fcl.Transform()))
-        self._manager = fcl.DynamicAABBTreeCollisionManager()
-        self._manager.registerObjects(self._bvh)
-        self._manager.setup()
+        # BVHs are built on first use: python-fcl copies every vertex and triangle in
+        # Python (~0.4 s for 1e5 faces), which a call that the ray stages settle never needs
+        self._manager: tuple[Any, list[Any]] | None = None
         self._probe = np.array([np.asarray(m.vertices[0], float) for m in self.meshes])
 
     # ------------------------------------------------------------------ stages
@@ -162,19 +156,35 @@ class GripperCollisionChecker:
         return (~hit) & (gap > 0)
 
     def lattice(self, T: F64, openings: F64) -> B:
-        """(m,) True where an edge or centre line of a gripper box crosses a surface."""
+        """(m,) True where an edge or centre line of a gripper box crosses a surface.
+
+        Two passes: the boxes' centre lines first (most collisions cross them), then every
+        edge for the poses still clear."""
         m = len(T)
         centres, halves = gripper_boxes_batch(self.gripper, openings)  # (m, b, 3), (b, 3)
         rel = [box_segments(np.zeros(3), h) for h in halves]  # per box, relative to its centre
         box_of = np.concatenate([np.full(len(r[0]), k) for k, r in enumerate(rel)])
         a = np.concatenate([r[0] for r in rel])
         b = np.concatenate([r[1] for r in rel])
+        first = np.concatenate([np.arange(len(r[0])) >= 12 for r in rel])  # the centre lines
+        out = np.zeros(m, dtype=bool)
+        live = np.arange(m)
+        for sel in (first, ~first):
+            if live.size == 0:
+                break
+            hit = self._segments_hit(T[live], centres[live][:, box_of[sel]], a[sel], b[sel])
+            out[live[hit]] = True
+            live = live[~hit]
+        return out
+
+    def _segments_hit(self, T: F64, centres: F64, a: F64, b: F64) -> B:
+        """(m,) any of the segments a -> b (s, 3), offset by per-pose centres (m, s, 3) in the
+        gripper frame, crosses a surface."""
+        m = len(T)
         length = np.linalg.norm(b - a, axis=1)
         d = (b - a) / length[:, None]
-        start = centres[:, box_of, :] + a[None]  # (m, s, 3) gripper frame
-        R = T[:, :3, :3]
-        Rt = R.transpose(0, 2, 1)
-        o = np.matmul(start, Rt) + T[:, None, :3, 3]
+        Rt = T[:, :3, :3].transpose(0, 2, 1)
+        o = np.matmul(centres + a[None], Rt) + T[:, None, :3, 3]
         dw = np.matmul(d[None], Rt)
         hit = self.all_scene.occluded(o.reshape(-1, 3), dw.reshape(-1, 3), np.tile(length, m))
         return hit.reshape(m, -1).any(axis=1)
@@ -213,7 +223,7 @@ class GripperCollisionChecker:
                     hits[i] = True
             return False
 
-        boxes.collide(self._manager, None, callback)
+        boxes.collide(self._mesh_manager(), None, callback)
         # containment: box centres inside a closed mesh, or a mesh's vertex inside a box
         flat = centres.reshape(-1, 3)
         for scene, closed in zip(self.scenes, self.closed, strict=True):
@@ -225,6 +235,23 @@ class GripperCollisionChecker:
             loc = np.einsum("mji,mbj->mbi", R, d)  # rotate into the gripper frame
             contained |= (np.abs(loc) < halves).all(axis=2).any(axis=1)
         return hits, contained
+
+    def _mesh_manager(self) -> Any:
+        """The broad-phase manager of every mesh's BVH (built once)."""
+        if self._manager is None:
+            fcl = self._fcl
+            objs = []
+            for m in self.meshes:
+                bvh = fcl.BVHModel()
+                bvh.beginModel(len(m.vertices), len(m.faces))
+                bvh.addSubModel(np.asarray(m.vertices, float), np.asarray(m.faces, np.int64))
+                bvh.endModel()
+                objs.append(fcl.CollisionObject(bvh, fcl.Transform()))
+            manager = fcl.DynamicAABBTreeCollisionManager()
+            manager.registerObjects(objs)
+            manager.setup()
+            self._manager = (manager, objs)
+        return self._manager[0]
 
     # ------------------------------------------------------------------ all together
     def colliding(

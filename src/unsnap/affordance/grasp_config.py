@@ -74,7 +74,7 @@ class GraspPlannerConfig:
     facet_angle_deg: float = 15.0
     min_facet_area: float = 2.0e-5
     sample_spacing: float = 0.005
-    max_samples: int = 2500
+    max_samples: int = 8000
     boundary_margin: float = 0.003
     friction_coefficient: float = 0.4
     min_width: float = 0.001

@@ -154,3 +154,35 @@ def point_segment_distance(points: F64, segments: F64, *, chunk: int = 2_000_000
         d = ap - t[..., None] * ab[None]
         out[s : s + step] = np.sqrt((d * d).sum(axis=2).min(axis=1))
     return out
+
+
+def clear_of_segments(points: F64, segments: F64, margin: float) -> NDArray[np.bool_]:
+    """(n,) True where a point is at least `margin` [m] from every one of (b, 2, 3) segments.
+
+    Conservative and O((n + L / margin) log): the segments are densified to points at most
+    margin / 4 apart, so a point is kept only if its distance to them, less half that
+    spacing, still clears the margin (a kept point is always truly clear; a point within
+    margin / 8 beyond the margin may be dropped).
+    """
+    from scipy.spatial import cKDTree
+
+    n = len(points)
+    if len(segments) == 0 or margin <= 0 or n == 0:
+        return np.ones(n, dtype=bool)
+    step = margin / 4.0
+    a, b = segments[:, 0], segments[:, 1]
+    length = np.linalg.norm(b - a, axis=1)
+    k = np.maximum(1, np.ceil(length / step).astype(np.int64))
+    seg = np.repeat(np.arange(len(segments)), k + 1)
+    t = _ramps(k)
+    dense = a[seg] + t[:, None] * (b - a)[seg]
+    d, _ = cKDTree(dense).query(points, k=1, distance_upper_bound=margin + step)
+    return d - 0.5 * step >= margin
+
+
+def _ramps(k: I64) -> F64:
+    """Concatenated linspace(0, 1, k_i + 1) for every k_i, without a Python loop."""
+    total = int((k + 1).sum())
+    start = np.concatenate([[0], np.cumsum(k + 1)[:-1]])
+    idx = np.arange(total) - np.repeat(start, k + 1)
+    return idx / np.repeat(k, k + 1).astype(float)

@@ -11,7 +11,7 @@ import trimesh
 from numpy.typing import NDArray
 from scipy.spatial import cKDTree
 
-from unsnap.affordance.grasp_facets import Facets, point_segment_distance
+from unsnap.affordance.grasp_facets import Facets, clear_of_segments
 
 F64 = NDArray[np.float64]
 I64 = NDArray[np.int64]
@@ -53,7 +53,10 @@ def thin_points(points: F64, radius: float, rng: np.random.Generator) -> I64:
         return np.zeros(0, dtype=np.int64)
     order = rng.permutation(n)
     cell = np.floor(points[order] / (radius / math.sqrt(3.0))).astype(np.int64)
-    _, first = np.unique(cell, axis=0, return_index=True)
+    cell -= cell.min(axis=0)
+    span = cell.max(axis=0) + 1
+    key = cell[:, 0] + span[0] * (cell[:, 1] + span[1] * cell[:, 2])  # one int per cell
+    _, first = np.unique(key, return_index=True)
     cand = order[np.sort(first)]
     pairs = cKDTree(points[cand]).query_pairs(radius * (1 - 1e-9), output_type="ndarray")
     keep = np.ones(len(cand), dtype=bool)
@@ -104,7 +107,7 @@ def sample_contacts(
         bounds = np.concatenate([[0], np.cumsum(counts)])
         for k in range(len(facets)):
             sl = slice(int(bounds[k]), int(bounds[k + 1]))
-            ok[sl] = point_segment_distance(pts[sl], facets.boundaries[k]) >= boundary_margin
+            ok[sl] = clear_of_segments(pts[sl], facets.boundaries[k], boundary_margin)
     else:
         ok[:] = True
     pts, face, fid = pts[ok], face[ok], fid[ok]
