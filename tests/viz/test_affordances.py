@@ -123,7 +123,7 @@ def test_arrows_one_for_horizontal_two_chained_for_diagonal(cell: SimCell) -> No
     colors = [tuple(c) for c in arrows.props["colors"]]
     assert colors == [style.HORIZONTAL, style.DIAGONAL, style.DIAGONAL]
     label = s[f"{D}/top_hook"]
-    assert label.props["text"] == "top_hook: diagonal, 22 N"
+    assert label.props["text"] == "22 N"
     np.testing.assert_allclose(label.position, pts[2, 1])
 
 
@@ -134,7 +134,7 @@ def test_directions_in_an_unknown_frame_are_drawn_in_the_world(cell: SimCell) ->
     _, s = _draw(cell, directions=(d,))
     T, _ = s.world_pose("/affordances/directions/world")
     np.testing.assert_allclose(T, np.eye(4))
-    assert s["/affordances/directions/world/m"].props["text"] == "m: horizontal"
+    assert s["/affordances/directions/world/m"].props["text"] == "?"
 
 
 def test_affordance_values_are_checked() -> None:

@@ -163,6 +163,11 @@ class GraspLayer:
             self._poses.forget(g)
 
 
+def label_text(d: DirectionView) -> str:
+    """The peak force at the arrow's tip ("12 N"), "?" when unknown."""
+    return f"{d.peak_force:.0f} N" if np.isfinite(d.peak_force) else "?"
+
+
 def direction_key(d: DirectionView) -> tuple[object, ...]:
     return (d.mate, d.part, d.kind, d.origin.tobytes(), d.steps.tobytes(), d.peak_force)
 
@@ -190,10 +195,7 @@ class DirectionLayer:
             s = d.segments()
             segs.append(s)
             colors.extend([color] * len(s))
-            force = "" if not np.isfinite(d.peak_force) else f", {d.peak_force:.0f} N"
-            self.scene.add_label(
-                f"{g}/{node_name(d.mate)}", f"{d.mate}: {d.kind}{force}", position=s[-1, 1]
-            )
+            self.scene.add_label(f"{g}/{node_name(d.mate)}", label_text(d), position=s[-1, 1])
         self.scene.add_arrows(
             f"{g}/arrows",
             np.concatenate(segs, axis=0),

@@ -118,8 +118,9 @@ class Viewer:
         self.port = int(server.get_port())
         self.server = server
         server.scene.set_up_direction("+z")
-        server.initial_camera.position = (0.0, -2.4, 1.5)
-        server.initial_camera.look_at = (0.0, -0.1, 0.3)
+        # The operator's side of the appliance (its front faces -y), arms in view.
+        server.initial_camera.position = (0.9, -1.75, 1.1)
+        server.initial_camera.look_at = (0.25, -0.15, 0.3)
         server.gui.configure_theme(control_width="medium", dark_mode=False, show_logo=False)
         return ViserScene(server), ViserGui(server)
 

@@ -154,7 +154,9 @@ class ViserScene:
         self._keep(name, h)
 
     def add_label(self, name: str, text: str, *, position: ArrayLike = ORIGIN) -> None:
-        h = self._scene.add_label(name, text, position=np.asarray(position, float))
+        h = self._scene.add_label(
+            name, text, position=np.asarray(position, float), font_screen_scale=0.8
+        )
         self._keep(name, h)
 
     def set_pose(self, name: str, position: ArrayLike, wxyz: ArrayLike) -> None:
