@@ -97,3 +97,12 @@ def test_the_viser_scene_has_the_same_nodes_as_the_memory_scene(free_port: int) 
         assert np.median(costs) < 0.02  # [s] generous on a loaded 2-core machine
     finally:
         live.close()
+
+
+def test_due_tells_the_session_when_to_build_a_frame() -> None:
+    v = Viewer(None, headless=True, rate_hz=10.0)
+    assert v.due(0.0)
+    v.submit(ViewerFrame())
+    now = time.monotonic()
+    assert not v.due(now + 0.05)
+    assert v.due(now + 0.11)

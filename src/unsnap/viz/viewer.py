@@ -1,12 +1,13 @@
 """`Viewer`: the virtual environment of DESIGN §4.7 behind one small facade.
 
-The session hands it a `ViewerFrame` per tick with `submit` (a reference swap: it never
-blocks or waits for the browser); the viewer draws the newest frame at its own rate, from a
+The session hands it a `ViewerFrame` with `submit` (a reference swap: it never blocks or
+waits for the browser); the viewer draws the newest frame at its own rate, from a
 background thread or from `maybe_update(now)` calls. Operator actions come back on
 `viewer.commands`. `headless=True` keeps the scene and widgets in memory with no server.
 
-    viewer = Viewer(cell.model, port=8080)          # prints nothing; see viewer.url
-    viewer.submit(ViewerFrame(t=..., bodies=BodyPoses.capture(cell.data), ...))
+    viewer = Viewer(cell.model, port=8080)          # viser prints its URL; also viewer.url
+    if viewer.due():                                # at the viewer's rate, not every tick
+        viewer.submit(ViewerFrame(t=..., bodies=BodyPoses.capture(cell.data), ...))
     for cmd in viewer.commands.drain(): ...
     viewer.close()
 """
@@ -96,6 +97,7 @@ class Viewer:
             self.directions = DirectionLayer(self.scene)
             self.operator = OperatorLayer(self.scene, self.gui, camera_rate_hz=camera_rate_hz)
         self._latest: ViewerFrame | None = None
+        self._last_submit = -float("inf")
         self._drawn: ViewerFrame | None = None
         self._last_draw = -float("inf")
         self._lock = threading.Lock()  # one draw at a time (thread vs. direct update calls)
@@ -133,6 +135,13 @@ class Viewer:
     def submit(self, frame: ViewerFrame) -> None:
         """Hand over the newest frame; returns at once (the frame is drawn later)."""
         self._latest = frame
+        self._last_submit = time.monotonic()
+
+    def due(self, now: float | None = None) -> bool:
+        """Whether a drawing period has passed since the last `submit` at `now` [s,
+        `time.monotonic()` by default]: build frames only then, not every control tick."""
+        t = time.monotonic() if now is None else now
+        return t - self._last_submit >= self.period
 
     def maybe_update(self, now: float | None = None) -> bool:
         """Draw the newest frame if one is pending and a period has passed since the last
