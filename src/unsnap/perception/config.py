@@ -114,7 +114,9 @@ class HandTrackerConfig(_Strict):
 
     mode: ``rgbd`` needs depth, ``rgb_pnp`` uses MediaPipe's metric landmarks and solvePnP
         (less accurate, see `pnp`), ``auto`` picks ``rgbd`` when a frame has depth.
-    mirrored: True if the camera delivers a mirror (selfie) view.
+    mirrored: True if the camera delivers a mirror (selfie) view: colour and depth are both
+        mirrored and the frame's intrinsics describe the mirrored images; poses are then
+        reported in the physical (un-mirrored, right-handed) camera frame.
     hand: which hand drives the pose (``any`` = the best-scored one).
     thumb_base: landmark used as the paper's "thumb base" (1 = CMC, 2 = MCP).
     min_keypoints: fewer keypoints with valid 3D -> no pose this frame.

@@ -35,6 +35,7 @@ from unsnap.perception.hand_landmarks import (
     HandLandmarks,
 )
 from unsnap.perception.hand_pose import HandPose, PoseSource
+from unsnap.perception.intrinsics import CameraIntrinsics
 from unsnap.perception.one_euro import OneEuroFilter, OneEuroQuaternionFilter
 from unsnap.perception.pnp import pnp_keypoints
 
@@ -249,15 +250,32 @@ class HandTracker:
         self, frame: CameraFrame, hl: HandLandmarks
     ) -> tuple[F64, NDArray[np.bool_], PoseSource] | None:
         mode = self.config.mode
-        if mode == "rgbd" or (mode == "auto" and frame.depth_m is not None):
-            if frame.depth_m is None:
+        depth, intrinsics = self._unmirrored(frame)
+        if mode == "rgbd" or (mode == "auto" and depth is not None):
+            if depth is None:
                 return np.full((NUM_LANDMARKS, 3), np.nan), np.zeros(NUM_LANDMARKS, bool), "rgbd"
-            pts, valid = lift_keypoints(hl.uv, frame.depth_m, frame.intrinsics, self.config.depth)
+            pts, valid = lift_keypoints(hl.uv, depth, intrinsics, self.config.depth)
             return pts, valid, "rgbd"
-        res = pnp_keypoints(hl, frame.intrinsics)
+        res = pnp_keypoints(hl, intrinsics)
         if res is None:
             return None
         return res.keypoints_cam, res.valid, "rgb_pnp"
+
+    def _unmirrored(
+        self, frame: CameraFrame
+    ) -> tuple[NDArray[np.float32] | None, CameraIntrinsics]:
+        """Depth image and intrinsics of the physical (un-mirrored) camera. For a mirrored
+        camera, `frame.intrinsics` describe the mirrored images as delivered; landmarks
+        arrive already un-mirrored from the detector."""
+        if not self.config.mirrored:
+            return frame.depth_m, frame.intrinsics
+        K = frame.intrinsics
+        coeffs = list(K.coeffs)
+        if len(coeffs) >= 4:
+            coeffs[3] = -coeffs[3]  # x -> -x flips the sign of the tangential p2 term
+        intr = replace(K, cx=(K.width - 1) - K.cx, coeffs=tuple(coeffs))
+        depth = None if frame.depth_m is None else frame.depth_m[:, ::-1]
+        return depth, intr
 
     def _track_hand(self, frame: CameraFrame, hl: HandLandmarks) -> tuple[HandPose | None, Status]:
         cfg = self.config

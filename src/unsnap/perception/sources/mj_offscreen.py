@@ -37,7 +37,8 @@ def _make_gl_context(width: int, height: int) -> Any:
 class OffscreenRenderer:
     """Render (h, w, 3) uint8 RGB and (h, w) float32 depth along the optical axis [m].
 
-    Depth is exactly the distance along the camera's viewing axis: the reversed-Z depth buffer
+    Rendering is without anti-aliasing so that each pixel's colour and depth are sampled at
+    its centre. Depth is the distance along the camera's viewing axis: the reversed-Z depth buffer
     value b in [0, 1] (1 at the near plane, 0 at the far plane) maps to
     z = n f / (b (f - n) + n) with n, f the near and far planes [m]. Pixels showing nothing
     read the far-plane distance.
@@ -51,6 +52,10 @@ class OffscreenRenderer:
         vis.offheight = max(int(vis.offheight), height)
         self.model = model
         self.width, self.height = width, height
+        # No multisampling: with MSAA the depth read back is one sample's (Mesa: sample 0,
+        # 3/8 px off the pixel centre), not the centre's. The model keeps its own setting.
+        samples = int(model.vis.quality.offsamples)
+        model.vis.quality.offsamples = 0
         try:
             self._gl = _make_gl_context(width, height)
             self._gl.make_current()
@@ -59,6 +64,8 @@ class OffscreenRenderer:
             raise
         except Exception as e:
             raise HardwareError(f"MuJoCo offscreen rendering is unavailable: {e}") from None
+        finally:
+            model.vis.quality.offsamples = samples
         mujoco.mjr_setBuffer(mujoco.mjtFramebuffer.mjFB_OFFSCREEN, self._ctx)
         self._ctx.readDepthMap = mujoco.mjtDepthMap.mjDEPTH_ZEROFAR
         self._scene = mujoco.MjvScene(model, maxgeom=max_geom)

@@ -1,0 +1,171 @@
+"""Smoke tests of `record-camera` and `calibrate` (as mounted from unsnap.perception.cli:app)."""
+
+import csv
+
+import cv2
+import numpy as np
+import pytest
+from typer.testing import CliRunner
+
+from unsnap.geometry.se3 import (
+    make_transform,
+    rotvec_to_matrix,
+    transform_inverse,
+    transform_points,
+)
+from unsnap.perception.calibration import load_calibration
+from unsnap.perception.charuco import CharucoBoardConfig, render_board
+from unsnap.perception.cli import app
+from unsnap.perception.frame import CameraFrame
+from unsnap.perception.intrinsics import CameraIntrinsics
+from unsnap.perception.sources.recorded import RecordedCamera, RecordingWriter
+
+runner = CliRunner()
+K = CameraIntrinsics(width=640, height=480, fx=610, fy=610, cx=319.5, cy=239.5)
+
+
+@pytest.mark.parametrize(
+    "args",
+    [
+        ["--help"],
+        ["record-camera", "--help"],
+        ["calibrate", "--help"],
+        ["calibrate", "points", "--help"],
+        ["calibrate", "charuco", "--help"],
+        ["calibrate", "board-image", "--help"],
+    ],
+)
+def test_help_has_an_example(args):
+    result = runner.invoke(app, args)
+    assert result.exit_code == 0
+    if args != ["--help"] and args != ["calibrate", "--help"]:
+        assert "Example: unsnap" in result.output
+
+
+def _recording(path, n=3):
+    rng = np.random.default_rng(0)
+    small = CameraIntrinsics(width=32, height=24, fx=30, fy=30, cx=15.5, cy=11.5)
+    with RecordingWriter(path, small) as w:
+        for i in range(n):
+            depth = rng.integers(1, 3000, (24, 32)).astype(np.float32) * np.float32(0.001)
+            w.write(
+                CameraFrame(
+                    timestamp_s=i * 0.1,
+                    color=rng.integers(0, 256, (24, 32, 3), dtype=np.uint8),
+                    depth_m=depth,
+                    intrinsics=small,
+                )
+            )
+
+
+def test_record_camera_copies_a_source(tmp_path):
+    _recording(tmp_path / "src")
+    out = tmp_path / "copy"
+    result = runner.invoke(
+        app,
+        [
+            "record-camera",
+            "--source",
+            f"recorded:{tmp_path / 'src'}",
+            "--out",
+            str(out),
+            "--frames",
+            "2",
+        ],
+    )
+    assert result.exit_code == 0, result.output
+    assert "recorded 2 frames" in result.output
+    with RecordedCamera(tmp_path / "src") as a, RecordedCamera(out) as b:
+        for fa, fb in zip(a.frames(2), b.frames(), strict=True):
+            np.testing.assert_array_equal(fa.color, fb.color)
+            np.testing.assert_array_equal(fa.depth_m, fb.depth_m)
+
+
+def test_record_camera_reports_errors_without_a_traceback(tmp_path):
+    result = runner.invoke(
+        app, ["record-camera", "--source", "kinect", "--out", str(tmp_path / "x")]
+    )
+    assert result.exit_code == 2 and "unknown camera" in result.output
+
+
+def test_calibrate_points(tmp_path):
+    rng = np.random.default_rng(2)
+    T = make_transform(rotvec_to_matrix([0.2, 2.8, -0.1]), [0.5, -0.2, 1.2])
+    world = rng.uniform(-0.3, 0.3, (12, 3))
+    cam = transform_points(transform_inverse(T), world) + rng.normal(0, 0.001, (12, 3))
+    pts = tmp_path / "pts.csv"
+    with open(pts, "w", newline="") as f:
+        wr = csv.writer(f)
+        wr.writerow(["x_world", "y_world", "z_world", "x_cam", "y_cam", "z_cam"])
+        wr.writerows(np.c_[world, cam].tolist())
+    out = tmp_path / "calib.yaml"
+    result = runner.invoke(app, ["calibrate", "points", str(pts), "--out", str(out)])
+    assert result.exit_code == 0, result.output
+    assert "residual rms" in result.output
+    np.testing.assert_allclose(load_calibration(out).T_world_cam, T, atol=0.005)
+
+
+def test_calibrate_points_rejects_a_bad_csv(tmp_path):
+    pts = tmp_path / "pts.csv"
+    pts.write_text("a,b\n1,2\n")
+    result = runner.invoke(
+        app, ["calibrate", "points", str(pts), "--out", str(tmp_path / "c.yaml")]
+    )
+    assert result.exit_code == 2 and "missing columns" in result.output
+
+
+def test_calibrate_charuco_from_a_recording_of_the_board(tmp_path):
+    board = CharucoBoardConfig()
+    T_world_board = make_transform(np.diag([1.0, -1.0, -1.0]), [0.0, 0.0, 0.0])
+    T_cam_board = make_transform(rotvec_to_matrix([0.2, -0.15, 0.05]), [-0.14, -0.1, 0.55])
+    img = render_board(board, pixels_per_square=120)
+    ppm = 120 / board.square_length_m
+    H = (
+        K.K
+        @ np.column_stack([T_cam_board[:3, 0], T_cam_board[:3, 1], T_cam_board[:3, 3]])
+        @ np.diag([1 / ppm, 1 / ppm, 1.0])
+    )
+    gray = cv2.warpPerspective(img, H, (640, 480), flags=cv2.INTER_AREA, borderValue=200)
+    with RecordingWriter(tmp_path / "rec", K, has_depth=False) as w:
+        for i in range(3):
+            w.write(
+                CameraFrame(
+                    timestamp_s=i / 30, color=np.dstack([gray] * 3), depth_m=None, intrinsics=K
+                )
+            )
+    out = tmp_path / "calib.yaml"
+    result = runner.invoke(
+        app,
+        [
+            "calibrate",
+            "charuco",
+            "--source",
+            f"recorded:{tmp_path / 'rec'}",
+            "--frames",
+            "3",
+            "--board-pose",
+            "0,0,0,0,1,0,0",
+            "--out",
+            str(out),
+        ],
+    )
+    assert result.exit_code == 0, result.output
+    calib = load_calibration(out)
+    expected = T_world_board @ transform_inverse(T_cam_board)
+    # The camera's position errs by the board's small rotation error times its 0.57 m range.
+    assert np.linalg.norm(calib.T_world_cam[:3, 3] - expected[:3, 3]) < 0.01
+    assert calib.observations == 3 and calib.method == "charuco"
+
+
+def test_board_image(tmp_path):
+    out = tmp_path / "board.png"
+    result = runner.invoke(
+        app, ["calibrate", "board-image", "--out", str(out), "--pixels-per-square", "50"]
+    )
+    assert result.exit_code == 0, result.output
+    img = cv2.imread(str(out), cv2.IMREAD_GRAYSCALE)
+    assert img.shape == (5 * 50 + 80, 7 * 50 + 80)
+    bad = runner.invoke(
+        app, ["calibrate", "board-image", "--out", str(out), "--marker-length", "0.05"]
+    )
+    assert bad.exit_code == 2 and "marker_length_m" in bad.output

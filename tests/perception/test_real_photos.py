@@ -1,0 +1,147 @@
+"""The whole pipeline (MediaPipe, depth, hand frame, filter) on real photographs of a hand
+(Debian's opencv-doc: handSrc.jpg, handDst.jpg, 640x480, a left hand palm towards the
+camera, fingers to the right), each paired with a synthetic aligned depth map."""
+
+import cv2
+import numpy as np
+import pytest
+
+from unsnap.perception.config import HandTrackerConfig
+from unsnap.perception.frame import CameraFrame
+from unsnap.perception.hand_landmarks import WRIST
+from unsnap.perception.hand_tracker import HandTracker
+from unsnap.perception.intrinsics import CameraIntrinsics
+
+# The photos fill the frame (wrist to index base ~270 px): a 26 deg lens at 0.45 m gives the
+# hand an adult's size, so the tracker's hand-size check holds.
+K_PHOTO = CameraIntrinsics(width=640, height=480, fx=1400.0, fy=1400.0, cx=319.5, cy=239.5)
+HAND_DEPTH_M = 0.45
+TILT_M_PER_PX = 1e-4  # the hand plane recedes 6.4 cm across the image
+
+
+def _rgb(path):
+    return cv2.cvtColor(cv2.imread(str(path)), cv2.COLOR_BGR2RGB)
+
+
+def _hand_mask(rgb):
+    """Skin against the grey desk: saturation, closed and hole-filled (independent of MediaPipe)."""
+    s = cv2.cvtColor(rgb, cv2.COLOR_RGB2HSV)[..., 1]
+    m = (s > 35).astype(np.uint8)
+    m = cv2.morphologyEx(m, cv2.MORPH_CLOSE, cv2.getStructuringElement(cv2.MORPH_ELLIPSE, (21, 21)))
+    m = cv2.morphologyEx(m, cv2.MORPH_OPEN, cv2.getStructuringElement(cv2.MORPH_ELLIPSE, (5, 5)))
+    pad = np.pad(1 - m, 1, constant_values=1).astype(np.uint8)
+    flood = np.zeros((pad.shape[0] + 2, pad.shape[1] + 2), np.uint8)
+    cv2.floodFill(pad, flood, (pad.shape[1] - 1, 0), 2)
+    return (pad != 2)[1:-1, 1:-1]
+
+
+def _plane_depth(u, hand_depth_m=HAND_DEPTH_M):
+    return hand_depth_m + TILT_M_PER_PX * (u - 320.0)
+
+
+def _zoom_out(rgb, scale):
+    """The photo as a camera `1/scale` times farther away would see it: shrunk, the wrist
+    side padded with the desk's colour."""
+    h, w = rgb.shape[:2]
+    small = cv2.resize(rgb, (int(w * scale), int(h * scale)), interpolation=cv2.INTER_AREA)
+    top = (h - small.shape[0]) // 2
+    # Replicating the edges continues the forearm to the left and the desk elsewhere.
+    return cv2.copyMakeBorder(
+        small, top, h - small.shape[0] - top, w - small.shape[1], 0, cv2.BORDER_REPLICATE
+    )
+
+
+def _synthetic_depth(rgb, rng, hand_depth_m=HAND_DEPTH_M):
+    """Hand on a tilted plane, desk behind it at 1 m, 2 mm noise, holes, NaN, flying pixels."""
+    hand = _hand_mask(rgb)
+    h, w = hand.shape
+    uu = np.arange(w)[None, :].repeat(h, axis=0)
+    depth = np.where(hand, _plane_depth(uu, hand_depth_m), 1.0).astype(np.float32)
+    edge = (cv2.dilate(hand.astype(np.uint8), np.ones((5, 5), np.uint8)) > 0) & ~hand
+    depth[edge] = rng.uniform(hand_depth_m, 1.0, size=int(edge.sum()))
+    depth += rng.normal(0, 0.002, depth.shape).astype(np.float32)
+    holes = (
+        cv2.dilate((rng.uniform(size=(h, w)) < 0.015).astype(np.uint8), np.ones((3, 3), np.uint8))
+        > 0
+    )
+    depth[holes] = 0.0
+    depth[rng.uniform(size=(h, w)) < 0.02] = np.nan
+    return depth
+
+
+def _track(rgb, depth, frames=3, **cfg):
+    with HandTracker(HandTrackerConfig(**cfg)) as tracker:
+        results = [
+            tracker.process(
+                CameraFrame(timestamp_s=k / 30, color=rgb, depth_m=depth, intrinsics=K_PHOTO)
+            )
+            for k in range(frames)
+        ]
+    return results
+
+
+@pytest.mark.parametrize(("name", "scale"), [("handSrc.jpg", 0.8), ("handDst.jpg", 1.0)])
+def test_pipeline_on_a_real_photo_with_synthetic_depth(opencv_doc, name, scale):
+    rgb = _rgb(opencv_doc(name))
+    if scale != 1.0:
+        rgb = _zoom_out(rgb, scale)  # handSrc's wrist is on the image's edge
+    hand_depth = HAND_DEPTH_M / scale
+    depth = _synthetic_depth(rgb, np.random.default_rng(7), hand_depth)
+    results = _track(rgb, depth)
+    assert [r.status for r in results] == ["ok"] * 3
+    res = results[-1]
+    pose = res.pose
+    assert pose.handedness == "left" and pose.source == "rgbd"
+    wrist_uv = res.hands[0].landmarks.uv[WRIST]
+    truth = K_PHOTO.deproject(wrist_uv, _plane_depth(wrist_uv[0], hand_depth))
+    assert np.linalg.norm(pose.T_cam_hand_raw[:3, 3] - truth) < 0.005
+    # Fingers point right in the image: the thumb-index bisector has +x; y is the depth axis.
+    x, y = pose.T_cam_hand[:3, 0], pose.T_cam_hand[:3, 1]
+    assert x[0] > 0.5 and y[2] > 0.9
+    assert pose.valid.sum() >= 15 and pose.confidence > 0.5
+    assert res.timings_s["landmarks"] > 0
+
+
+def test_a_wrist_leaving_the_image_gives_no_pose_not_a_guess(opencv_doc):
+    rgb = _rgb(opencv_doc("handSrc.jpg"))  # the wrist lies on the left edge
+    results = _track(rgb, _synthetic_depth(rgb, np.random.default_rng(7)), frames=4)
+    outside = [r for r in results if not K_PHOTO.contains(r.hands[0].landmarks.uv[[WRIST]])[0]]
+    assert outside, "MediaPipe's tracking puts this wrist outside the image"
+    assert all(r.pose is None and r.status == "frame_keypoints_missing" for r in outside)
+
+
+def test_handedness_and_geometry_for_a_mirrored_camera(opencv_doc):
+    rgb = _rgb(opencv_doc("handDst.jpg"))
+    depth = _synthetic_depth(rgb, np.random.default_rng(8))
+    # First frames only: MediaPipe's detection is mirror-symmetric to a few pixels, its tracking
+    # of later frames drifts differently.
+    plain = _track(rgb, depth, frames=1)[-1]
+    mirrored_rgb = np.ascontiguousarray(rgb[:, ::-1])
+    mirrored_depth = np.ascontiguousarray(depth[:, ::-1])
+    # The same scene seen through a mirroring (selfie) camera, declared as such.
+    declared = _track(mirrored_rgb, mirrored_depth, frames=1, mirrored=True)[-1]
+    assert declared.pose.handedness == "left"
+    np.testing.assert_allclose(
+        declared.hands[0].landmarks.uv[WRIST], plain.hands[0].landmarks.uv[WRIST], atol=8.0
+    )
+    np.testing.assert_allclose(declared.pose.position_cam, plain.pose.position_cam, atol=0.005)
+    # A mirror image of a left hand, taken as a plain image, is a right hand.
+    undeclared = _track(mirrored_rgb, mirrored_depth, frames=2, mirrored=False)[-1]
+    assert undeclared.pose.handedness == "right"
+
+
+def _no_hand_images(opencv_doc):
+    rng = np.random.default_rng(0)
+    building = cv2.resize(_rgb(opencv_doc("building.jpg")), (640, 480))
+    return {
+        "building": building,
+        "grey": np.full((480, 640, 3), 128, np.uint8),
+        "noise": rng.integers(0, 256, (480, 640, 3), dtype=np.uint8),
+    }
+
+
+def test_reports_no_hand_on_images_without_one(opencv_doc):
+    depth = np.full((480, 640), 1.0, np.float32)
+    for name, rgb in _no_hand_images(opencv_doc).items():
+        results = _track(rgb, depth, frames=2)
+        assert all(r.status == "no_hand" and r.pose is None for r in results), name
