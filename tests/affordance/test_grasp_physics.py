@@ -12,12 +12,22 @@ from unsnap.affordance.grasp_primitives import primitive, rounded_box
 from unsnap.affordance.grasps import plan_grasps
 from unsnap.geometry.se3 import make_transform
 
+
+def wedge(half_base: float = 0.02, height: float = 0.0168, length: float = 0.04) -> trimesh.Trimesh:
+    """A prism along y with a triangular cross-section, 50 deg flanks: only its end faces
+    are antipodal for the planner's friction."""
+    pts = [(sx * half_base, y, 0.0) for sx in (-1, 1) for y in (-length / 2, length / 2)]
+    pts += [(0.0, y, height) for y in (-length / 2, length / 2)]
+    return trimesh.Trimesh(np.array(pts)).convex_hull
+
+
 PARTS = {
     "box": lambda: primitive("box:0.04,0.035,0.1"),
     "cylinder": lambda: primitive("cylinder:0.02,0.1"),
     "sphere": lambda: primitive("sphere:0.021"),
     "plate": lambda: primitive("plate:0.12,0.08,0.004"),
     "rounded": lambda: rounded_box((0.045, 0.03, 0.07), faces=2000, roundness=0.5),
+    "wedge": lambda: wedge(),
 }
 
 

@@ -162,6 +162,19 @@ def test_thin_plate_is_pinched_near_its_edges(planned):
     assert np.all((app[:, :2] * mid[:, :2]).sum(axis=1) < 0)
 
 
+def test_wedge_flanks_outside_the_friction_cone_are_never_squeezed():
+    # 50 deg flanks: the squeeze across them is 50 deg off one normal, beyond atan(0.4)
+    pts = [(sx * 0.02, y, 0.0) for sx in (-1, 1) for y in (-0.02, 0.02)] + [
+        (0, y, 0.0168) for y in (-0.02, 0.02)
+    ]
+    mesh = trimesh.Trimesh(np.array(pts)).convex_hull
+    gs = plan_grasps(mesh)
+    assert gs.n_grasps > 0
+    np.testing.assert_allclose(np.abs(axes(gs)[:, 1]), 1.0, atol=1e-9)  # only across the ends
+    loose = plan_grasps(mesh, config=GraspPlannerConfig(friction_coefficient=1.5))
+    assert (np.abs(axes(loose)[:, 1]) < 0.9).any(), "with mu = 1.5 the flanks become antipodal"
+
+
 def test_blob_has_grasps_inside_the_jaw(planned):
     _, gs = planned["blob"]
     assert gs.n_grasps > 20
@@ -386,3 +399,117 @@ def test_grasp_files_round_trip(planned, tmp_path, suffix):
         assert doc["frame"] == "part" and doc["units"] == "m" and len(doc["candidates"]) == 14
     with pytest.raises(ConfigError):
         gs.save(tmp_path / "g.txt")
+
+
+# ---------------------------------------------------------------- assemblies
+
+
+def _box(lo, hi) -> manifold3d.Manifold:
+    lo, hi = np.asarray(lo, float), np.asarray(hi, float)
+    return manifold3d.Manifold.cube(tuple(hi - lo)).translate(tuple(lo))
+
+
+def _trimesh(m: manifold3d.Manifold) -> trimesh.Trimesh:
+    mesh = m.to_mesh()
+    return trimesh.Trimesh(np.asarray(mesh.vert_properties)[:, :3], np.asarray(mesh.tri_verts))
+
+
+def stand_in_condenser() -> tuple[trimesh.Trimesh, trimesh.Trimesh]:
+    """(housing, cover) in the world frame: a sheet-metal box with a front window, and a
+    front cover wrapping it (flanges on the sides and the roof) whose window carries ribs."""
+    W, D, H, t, g = 0.8, 0.3, 0.55, 0.003, 0.0005
+    wall = 0.0025
+    housing = (
+        _box((-W / 2, -D / 2, 0), (W / 2, D / 2, H))
+        - _box((-W / 2 + wall, -D / 2 + wall, wall), (W / 2 - wall, D / 2 - wall, H - wall))
+        - _box((-0.25, -D / 2 - 0.01, 0.1), (0.05, -D / 2 + 0.01, 0.45))
+    )
+    yf = -D / 2 - g
+    cover = (
+        _box((-W / 2 - g - t, yf - t, 0.01), (W / 2 + g + t, yf, H + g + t))
+        + _box((W / 2 + g, yf - t, 0.01), (W / 2 + g + t, yf + 0.06, H + g + t))
+        + _box((-W / 2 - g - t, yf - t, 0.01), (-W / 2 - g, yf + 0.06, H + g + t))
+        + _box((-W / 2 - g - t, yf - t, H + g), (W / 2 + g + t, yf + 0.06, H + g + t))
+    ) - _box((-0.24, yf - 0.01, 0.11), (0.04, yf + 0.01, 0.44))
+    for x in (-0.17, -0.1, -0.03):
+        cover = cover + _box((x - 0.006, yf - 0.015, 0.11), (x + 0.006, yf, 0.44))
+    return _trimesh(housing), _trimesh(cover)
+
+
+def _assert_no_grasp_touches(
+    gs: GraspSet, T_world_part: np.ndarray, solids_world: list[trimesh.Trimesh]
+):
+    solids = [_manifold(s) for s in solids_world]
+    u = gs.unique()
+    T_world = u.poses_in(T_world_part)
+    for i in range(len(u)):
+        assert intersection_volume(T_world[i], u.opening[i], solids) < 1e-12, f"grasp {i} collides"
+
+
+def test_stand_in_cover_grasps_never_touch_the_housing():
+    from types import SimpleNamespace
+
+    from unsnap.affordance.grasp_assembly import plan_assembly_grasps
+
+    housing, cover = stand_in_condenser()
+    assert housing.is_watertight and cover.is_watertight
+    # the shape of unsnap.assembly.model.Assembly that the planner reads
+    asm = SimpleNamespace(
+        parts={
+            "housing": SimpleNamespace(mesh=housing, T_world_part=np.eye(4)),
+            "cover": SimpleNamespace(mesh=cover, T_world_part=np.eye(4)),
+        }
+    )
+    gs, T = plan_assembly_grasps(asm, "cover")
+    assert gs.n_grasps > 50, "the ribs in the window are graspable from the front"
+    assert gs.meta["counts"]["rejected_fcl"] > 0, "some poses only fcl could reject"
+    _assert_no_grasp_touches(gs, T, [housing, table_obstacle(0.0), cover])
+    c1, c2 = independent_cone_cosines(cover, gs)
+    assert min(c1.min(), c2.min()) >= COS_CONE - 1e-9
+
+
+def test_builtin_condenser_cover_grasps_never_touch_the_housing():
+    builtin = pytest.importorskip("unsnap.assembly.builtin")
+    from unsnap.affordance.grasp_assembly import plan_assembly_grasps
+
+    asm = builtin.load_builtin()
+    gs, T = plan_assembly_grasps(asm, asm.target)
+    assert gs.n_grasps > 0
+    others = [p.mesh_world() for name, p in asm.parts.items() if name != asm.target]
+    _assert_no_grasp_touches(
+        gs, T, [*others, table_obstacle(0.0), asm.part(asm.target).mesh_world()]
+    )
+    c1, c2 = independent_cone_cosines(asm.part(asm.target).mesh, gs)
+    assert min(c1.min(), c2.min()) >= COS_CONE - 1e-9
+
+
+# ---------------------------------------------------------------- command line
+
+
+def test_cli_plans_prints_and_writes(tmp_path):
+    import typer
+    from typer.testing import CliRunner
+
+    from unsnap.affordance.grasp_cli import grasps
+
+    app = typer.Typer()
+    app.command("grasps")(grasps)
+    app.callback()(lambda: None)
+    runner = CliRunner()
+    out = tmp_path / "g.npz"
+    r = runner.invoke(
+        app, ["grasps", "box:0.04,0.035,0.1", "--out", str(out), "--no-cache", "--top", "3"]
+    )
+    assert r.exit_code == 0, r.output
+    assert "grasps on primitive" in r.output and "planning" in r.output
+    assert len(GraspSet.load(out)) > 0
+    r = runner.invoke(app, ["grasps", "box:0.06,0.07,0.08", "--no-cache", "--no-table"])
+    assert r.exit_code == 0 and "0 grasps" in r.output
+    r = runner.invoke(app, ["grasps", "box:-1,2,3", "--no-cache"])
+    assert r.exit_code == 2 and "positive sizes" in r.output
+    r = runner.invoke(app, ["grasps", "--help"])
+    assert r.exit_code == 0 and "Example: unsnap affordance grasps" in r.output
+    cfg = tmp_path / "c.yaml"
+    cfg.write_text("grasps:\n  rotation_steps: 0\n")
+    r = runner.invoke(app, ["grasps", "sphere:0.02", "--config", str(cfg), "--no-cache"])
+    assert r.exit_code == 2 and "rotation_steps" in r.output
