@@ -102,3 +102,14 @@ def test_unknown_widgets_raise() -> None:
         gui.click("controls/launch")
     with pytest.raises(SceneError):
         gui.click("hud/phase")
+
+
+def test_the_dropdown_follows_the_session_without_sending_commands() -> None:
+    from unsnap.viz import ViewerFrame
+
+    v, gui = _gui()
+    v.update(ViewerFrame(active_arm="right"))
+    assert gui.value("controls/arm") == "right"
+    assert v.commands.drain() == []
+    v.update(ViewerFrame(active_arm="nobody"))  # unknown arms are not shown
+    assert gui.value("controls/arm") == "right"

@@ -94,6 +94,9 @@ def test_the_viser_scene_has_the_same_nodes_as_the_memory_scene(free_port: int) 
         h = live.scene._handles["/robots/left/link7"]  # type: ignore[attr-defined]
         np.testing.assert_allclose(h.position, cell.data.body("left/link7").xpos, atol=1e-6)
         assert live.gui.value("controls/arm") == "left"
+        live.update(dataclasses.replace(f, active_arm="right"))
+        assert live.gui.value("controls/arm") == "right"
+        assert live.commands.drain() == []  # showing the session's arm is not a command
         assert np.median(costs) < 0.02  # [s] generous on a loaded 2-core machine
     finally:
         live.close()

@@ -24,6 +24,7 @@ def build_view_content(assembly: Any) -> tuple[tuple[Any, ...], tuple[Any, ...],
     grasp_sets = []
     for name in assembly.parts:
         gs, _ = plan_assembly_grasps(assembly, name)
+        gs = gs.unique()  # one finger order per grasp: the Hand-E looks the same either way
         grasp_sets.append(gs)
         notes.append(f"{name}: {len(gs)} grasp candidates")
     directions: tuple[Any, ...] = ()

@@ -156,8 +156,12 @@ class Controls:
         impedance: ImpedanceParams | None = None,
     ) -> None:
         self.commands = commands
+        self.gui = gui
+        self.arms = tuple(arms)
         self.impedance = impedance or ImpedanceParams()
         self._lock = threading.Lock()
+        self._syncing = False
+        self._shown_arm = active_arm if active_arm in self.arms else (arms[0] if arms else None)
         put = commands.put
         with gui.folder("Controls"):
             gui.add_button("controls/start", "Start", on_click=lambda: put(Start()), color="green")
@@ -169,8 +173,8 @@ class Controls:
                     "controls/arm",
                     "Active arm",
                     options=tuple(arms),
-                    value=active_arm if active_arm is not None and active_arm in arms else arms[0],
-                    on_change=lambda arm: put(SwitchArm(arm)),
+                    value=self._shown_arm or arms[0],
+                    on_change=self._on_arm,
                 )
         with gui.folder("Impedance"):
             for key, label, low, high, step in IMPEDANCE_SLIDERS:
@@ -184,6 +188,21 @@ class Controls:
                     value=value,
                     on_change=self._impedance_setter(key),
                 )
+
+    def _on_arm(self, arm: str) -> None:
+        if not self._syncing:
+            self.commands.put(SwitchArm(arm))
+
+    def show_active_arm(self, arm: str | None) -> None:
+        """Make the dropdown show the session's active arm, without sending a command."""
+        if arm is None or arm not in self.arms or arm == self._shown_arm:
+            return
+        self._syncing = True  # viser calls the update callback synchronously on assignment
+        try:
+            self.gui.set("controls/arm", value=arm)
+        finally:
+            self._syncing = False
+        self._shown_arm = arm
 
     def _impedance_setter(self, key: str) -> Callable[[float], None]:
         def on_change(value: float) -> None:

@@ -175,6 +175,7 @@ class Viewer:
         self.directions.update(frame.directions, pose)
         self.operator.update(frame.hand, frame.camera, now)
         self.hud.update(frame)
+        self.controls.show_active_arm(frame.active_arm)
 
     def _run(self) -> None:
         next_t = time.monotonic()
