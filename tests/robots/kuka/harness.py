@@ -15,7 +15,9 @@ from unsnap.robots.kuka.wrench import ExternalWrenchEstimator
 
 class Harness:
     def __init__(self, script: FakeRobotScript, config: FRIConfig | None = None, **arm_kw):
-        self.config = config or FRIConfig(runner="thread", sample_time=script.sample_time)
+        self.config = config or FRIConfig(
+            runner="thread", sample_time=script.sample_time, stale_timeout=1.0
+        )
         self.arm = IiwaFRI(self.config, **arm_kw)
         lim = self.arm._guard_limits
         # the fake checks against the guard's own (tighter) limits

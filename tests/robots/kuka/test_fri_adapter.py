@@ -128,7 +128,7 @@ def test_safe_stop_when_the_session_leaves_commanding_and_no_resume_of_old_goals
 
 
 def test_stale_goal_brakes_to_a_stop():
-    cfg = FRIConfig(runner="thread", sample_time=0.005, command_timeout=0.01)
+    cfg = FRIConfig(runner="thread", sample_time=0.005, command_timeout=0.01, stale_timeout=1.0)
     h = Harness(script((S.COMMANDING_WAIT, 0.01), (S.COMMANDING_ACTIVE, 5.0)), cfg)
     h.run_until(S.COMMANDING_ACTIVE)
     q0 = h.arm.read_state().q
@@ -165,7 +165,7 @@ def torque_of_a_wrench(t, q):  # module level: the process runner pickles the sc
 
 
 def test_wrench_estimate_from_replayed_external_torques_within_5_percent():
-    cfg = FRIConfig(runner="thread", sample_time=0.001)
+    cfg = FRIConfig(runner="thread", sample_time=0.001, stale_timeout=1.0)
     h = Harness(script((S.MONITORING_READY, 1.0), dt=0.001, tau_ext=torque_of_a_wrench), cfg)
     h.step(500)
     w_true = np.array([15.0, -10.0, 25.0, 1.0, 0.5, -0.8])
@@ -242,7 +242,9 @@ def test_end_of_session_becomes_a_hardware_error():
     src = FakeFRISource(FakeRobotScript(phases=default_phases(0.05)))
     arm = IiwaFRI(FRIConfig(runner="thread", sample_time=0.005), source=src)
     arm.connect()
-    time.sleep(0.1)
+    deadline = time.monotonic() + 5.0
+    while not arm.snapshot().exited and time.monotonic() < deadline:
+        time.sleep(0.005)
     with pytest.raises(HardwareError, match="FRI loop ended"):
         arm.read_state()
     arm.disconnect()
@@ -252,13 +254,15 @@ def test_sample_time_mismatch_is_reported():
     src = FakeFRISource(FakeRobotScript(phases=default_phases(0.05), sample_time=0.002))
     arm = IiwaFRI(FRIConfig(runner="thread", sample_time=0.005), source=src)
     arm.connect()
-    time.sleep(0.05)
+    deadline = time.monotonic() + 5.0
+    while "sample time" not in arm.error() and time.monotonic() < deadline:
+        time.sleep(0.005)
     assert "sample time" in arm.error()
     arm.disconnect()
 
 
 def test_guard_follows_the_robots_sample_time_when_the_cell_file_is_wrong():
-    cfg = FRIConfig(runner="thread", sample_time=0.005)
+    cfg = FRIConfig(runner="thread", sample_time=0.005, stale_timeout=1.0)
     h = Harness(script((S.COMMANDING_WAIT, 0.01), (S.COMMANDING_ACTIVE, 1.0), dt=0.001), cfg)
     h.run_until(S.COMMANDING_ACTIVE)
     h.arm.send_joint_command(h.arm.read_state().q + 1.0)

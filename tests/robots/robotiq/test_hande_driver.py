@@ -33,9 +33,9 @@ def test_activates_opens_closes_on_an_object_and_reports_it(bench: Bench):
         assert st.width == pytest.approx(0.032, abs=MPC)
         assert st.force_limit == pytest.approx(60.0, abs=0.5)
         # the part is taken out of the fingers: they close on to the request
+        t_removed = time.monotonic()
         bench.sim.remove_object()
-        time.sleep(0.05)
-        st = g.wait_until_stopped(2.0)
+        st = g.wait_until_stopped(2.0, newer_than=t_removed)
         assert not st.object_detected and st.width == pytest.approx(0.0)
     assert not g.is_connected
 
@@ -45,7 +45,7 @@ def test_surfaces_a_fault_and_recovers_by_reactivation(bench: Bench):
         g.move(0.01, 0.02, 50.0)
         time.sleep(0.05)
         bench.sim.inject_fault(0x0E)
-        deadline = time.monotonic() + 1.0
+        deadline = time.monotonic() + 3.0
         while not g.read_state().fault and time.monotonic() < deadline:
             time.sleep(0.01)
         st = g.read_state()

@@ -43,7 +43,8 @@ _MAX_CONSECUTIVE_ERRORS = 5
 @dataclass(frozen=True)
 class _Reading:
     status: HandEStatus
-    t: float  # time.monotonic() when it arrived [s]
+    t: float  # clock time when it arrived [s]
+    t_request: float  # clock time when its transaction began [s]
     seq_before: int  # last command sequence number written before this transaction began
 
 
@@ -97,7 +98,8 @@ class HandE(Gripper):
             raise HardwareError(
                 f"no answer from a Hand-E at {self.config.endpoint}: {exc}"
             ) from exc
-        self._reading = _Reading(first, self._clock(), 0)
+        now = self._clock()
+        self._reading = _Reading(first, now, now, 0)
         self._stop.clear()
         self._failed = ""
         self._worker = threading.Thread(target=self._run, name=f"{self.name}-bus", daemon=True)
@@ -191,13 +193,19 @@ class HandE(Gripper):
             fault=st.fault,
         )
 
-    def wait_until_stopped(self, timeout: float = 5.0) -> GripperState:
+    def wait_until_stopped(
+        self, timeout: float = 5.0, *, newer_than: float | None = None
+    ) -> GripperState:
         """Block until the last command has reached the gripper and the fingers stopped
-        (at the request or on an object), or raise HardwareError after `timeout` [s]."""
+        (at the request or on an object), or raise HardwareError after `timeout` [s].
+        newer_than: also require a status read after this time (the driver's clock, [s]),
+        e.g. to see the effect of something that happened to the gripper meanwhile."""
         seq = self._seq
 
         def done(r: _Reading) -> bool:
             st = r.status
+            if newer_than is not None and r.t_request <= newer_than:
+                return False
             return r.seq_before >= seq and (
                 not st.moving or st.fault_severity is FaultSeverity.MAJOR
             )
@@ -290,6 +298,7 @@ class HandE(Gripper):
             with self._cond:
                 job, self._pending = self._pending, None
                 seq_before = self._written_seq
+            t_request = self._clock()
             try:
                 if job is None:
                     regs = self._link.read_status()
@@ -305,7 +314,7 @@ class HandE(Gripper):
                 with self._cond:
                     if job is not None:
                         self._written_seq = job[0]
-                    self._reading = _Reading(status, self._clock(), seq_before)
+                    self._reading = _Reading(status, self._clock(), t_request, seq_before)
                     self._errors = 0
                     self._cond.notify_all()
                 self._log_fault(status)
