@@ -33,10 +33,10 @@ class HardwareError(UnsnapError, RuntimeError):
 class MissingDependencyError(UnsnapError, ImportError):
     """An optional library is not installed; the message names the extra that provides it."""
 
-    def __init__(self, package: str, extra: str, purpose: str):
+    def __init__(self, package: str, extra: str, purpose: str, *, hint: str | None = None):
+        how = hint if hint is not None else f"Install it with: pip install 'unsnap[{extra}]'"
         super().__init__(
-            f"{purpose} needs the Python package {package!r}, which is not installed. "
-            f"Install it with: pip install 'unsnap[{extra}]'"
+            f"{purpose} needs the Python package {package!r}, which is not installed. {how}"
         )
         self.package = package
         self.extra = extra
