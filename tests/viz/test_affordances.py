@@ -14,7 +14,7 @@ from unsnap.robots.hande_geometry import HANDE
 from unsnap.robots.sim.sim import SimCell
 from unsnap.viz import BodyPoses, DirectionView, GraspCandidates, Viewer, ViewerFrame, style
 from unsnap.viz.affordances import ghost_boxes
-from unsnap.viz.backend import MemoryScene
+from unsnap.viz.memory import MemoryScene
 
 G = "/affordances/grasps/cover"
 D = "/affordances/directions/cover"

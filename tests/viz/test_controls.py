@@ -17,7 +17,8 @@ from unsnap.viz import (
     SwitchArm,
     Viewer,
 )
-from unsnap.viz.backend import MemoryGui, SceneError
+from unsnap.viz.backend import SceneError
+from unsnap.viz.memory import MemoryGui
 
 
 def _gui(**kw: object) -> tuple[Viewer, MemoryGui]:

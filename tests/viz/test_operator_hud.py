@@ -7,8 +7,8 @@ import pytest
 
 from unsnap.geometry.se3 import make_transform, quat_from_axis_angle, quat_to_matrix
 from unsnap.viz import ArmStatus, CameraView, HandView, Viewer, ViewerFrame, style
-from unsnap.viz.backend import MemoryGui, MemoryScene
 from unsnap.viz.hud import gauge
+from unsnap.viz.memory import MemoryGui, MemoryScene
 from unsnap.viz.operator import HAND_BONES, draw_landmarks
 
 

@@ -13,7 +13,7 @@ from unsnap.errors import ConfigError
 from unsnap.geometry.se3 import make_transform, matrix_to_quat
 from unsnap.robots.sim.sim import SimCell
 from unsnap.viz import BodyPoses, Viewer, ViewerFrame, style
-from unsnap.viz.backend import MemoryScene
+from unsnap.viz.memory import MemoryScene
 from unsnap.viz.object import ObjectLayer, hook_mesh, shapes_from_assembly
 
 

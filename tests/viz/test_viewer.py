@@ -11,7 +11,7 @@ import numpy as np
 from tests.viz.helpers import make_candidates, make_directions, make_hooks
 from unsnap.robots.sim.sim import SimCell
 from unsnap.viz import ArmStatus, BodyPoses, HandView, Viewer, ViewerFrame
-from unsnap.viz.backend import MemoryGui, MemoryScene
+from unsnap.viz.memory import MemoryGui, MemoryScene
 
 
 def test_maybe_update_throttles_to_the_rate() -> None:

@@ -25,10 +25,11 @@ import numpy as np
 
 from unsnap.errors import check_range
 from unsnap.viz.affordances import DirectionLayer, GraspLayer
-from unsnap.viz.backend import GuiBackend, MemoryGui, MemoryScene, SceneBackend
+from unsnap.viz.backend import GuiBackend, SceneBackend
 from unsnap.viz.controls import CommandQueue, Controls, ImpedanceParams
 from unsnap.viz.frame import HookView, ViewerFrame
 from unsnap.viz.hud import Hud
+from unsnap.viz.memory import MemoryGui, MemoryScene
 from unsnap.viz.object import ObjectLayer, PartShape, part_names, shapes_from_model
 from unsnap.viz.operator import OperatorLayer
 from unsnap.viz.robots import RobotLayer, arm_names, draw_world
