@@ -25,7 +25,7 @@ def _cases() -> list[tuple[str, Any, list[Any], Any]]:
     cases = []
     try:
         from unsnap.affordance.grasp_assembly import part_and_obstacles
-        from unsnap.assembly.builtin import load_builtin
+        from unsnap.assembly import load_builtin
 
         asm = load_builtin()
         mesh, obstacles, T = part_and_obstacles(asm, asm.target)
@@ -79,9 +79,14 @@ def main() -> None:
         )
         if args.physics:
             from unsnap.affordance.grasp_physics import hold_fraction
+            from unsnap.errors import MeshError
 
-            frac, trials = hold_fraction(mesh, gs, top=args.physics)
-            print(f"  physics: {sum(tr.held for tr in trials)}/{len(trials)} held ({frac:.0%})")
+            try:
+                frac, trials = hold_fraction(mesh, gs, top=args.physics)
+            except MeshError as e:
+                print(f"  physics: skipped ({e})")
+            else:
+                print(f"  physics: {sum(tr.held for tr in trials)}/{len(trials)} held ({frac:.0%})")
 
     gen = [(f, w) for n, f, w, _, _ in rows if n.startswith("rounded")]
     if len(gen) >= 2:

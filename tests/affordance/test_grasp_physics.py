@@ -72,3 +72,18 @@ def test_rig_holds_the_best_box_grasp_and_reports_small_slip():
     # the part really rose with the gripper
     assert rig.data.xpos[rig._part_body][2] > 0.5 + 0.5 * rig.config.lift_height
     assert isinstance(mesh, trimesh.Trimesh)
+
+
+def test_rig_refuses_a_non_convex_part():
+    from unsnap.errors import MeshError
+
+    u = trimesh.boolean.difference(
+        [
+            primitive("box:0.06,0.04,0.04"),
+            trimesh.creation.box((0.03, 0.05, 0.03)).apply_translation((0, 0, 0.01)),
+        ],
+        engine="manifold",
+    )
+    with pytest.raises(MeshError, match="convex hull"):
+        GraspRig(u)
+    GraspRig(u, allow_convex_hull=True)

@@ -469,10 +469,12 @@ def test_stand_in_cover_grasps_never_touch_the_housing():
 
 
 def test_builtin_condenser_cover_grasps_never_touch_the_housing():
-    builtin = pytest.importorskip("unsnap.assembly.builtin")
+    assembly = pytest.importorskip("unsnap.assembly")
+    if not hasattr(assembly, "load_builtin"):
+        pytest.skip("the built-in assembly has not landed")
     from unsnap.affordance.grasp_assembly import plan_assembly_grasps
 
-    asm = builtin.load_builtin()
+    asm = assembly.load_builtin()
     gs, T = plan_assembly_grasps(asm, asm.target)
     assert gs.n_grasps > 0
     others = [p.mesh_world() for name, p in asm.parts.items() if name != asm.target]

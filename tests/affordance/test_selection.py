@@ -131,3 +131,27 @@ def test_selection_config_validation():
         SelectionConfig.from_mapping({"nonsense": 1}, source="sel.yaml")
     with pytest.raises(ConfigError, match=r"sel\.yaml: switch_margin"):
         SelectionConfig.from_mapping({"switch_margin": -1}, source="sel.yaml")
+
+
+def test_selector_over_a_planned_grasp_set():
+    from unsnap.affordance.grasp_primitives import primitive
+    from unsnap.affordance.grasps import plan_grasps
+
+    gs = plan_grasps(primitive("box:0.04,0.035,0.1"))
+    T_world_part = make_transform(p=(0.5, 0.1, 0.05))
+    sel = GraspSelector.from_grasps(gs, T_world_part, tcp_offset=TCP)
+    target = T_world_part @ gs.T_part_gripper[6]
+    tiny = make_transform(quat_to_matrix(quat_from_axis_angle([0, 1, 0], 0.002)), (2e-4, -1e-4, 0))
+    got = sel.update(target @ tiny @ FLIP_Z)  # the hand turned over: still this grasp
+    assert got is not None
+    assert gs.grasp_id[got.index] == gs.grasp_id[6]
+    np.testing.assert_allclose(got.T_world_gripper @ FLIP_Z, target, atol=1e-9)
+    # farther off, the choice is the nearest candidate by the ranking cost
+    sel.reset()
+    off = target @ make_transform(
+        quat_to_matrix(quat_from_axis_angle([0, 1, 0], 0.1)), (0.01, 0, 0)
+    )
+    got = sel.update(off)
+    dpos, dori, _ = candidate_distances(off, sel.candidates, tcp_offset=TCP)
+    cost = dpos / sel.config.max_position_distance + dori / sel.config.max_orientation_distance
+    assert got is not None and got.cost == pytest.approx(cost.min())

@@ -40,14 +40,9 @@ def _resolve_part(part: str, assembly: Path | None, table: bool) -> tuple[Any, l
         mesh = loaded
         obstacles = [table_obstacle(float(mesh.bounds[0, 2]))] if table else []
         return mesh, obstacles, np.eye(4), f"mesh {p}"
-    if assembly is None:
-        from unsnap.assembly.builtin import load_builtin
+    from unsnap.assembly import load_assembly, load_builtin
 
-        asm = load_builtin()
-    else:
-        from unsnap.assembly.loader import load_assembly
-
-        asm = load_assembly(assembly)
+    asm = load_builtin() if assembly is None else load_assembly(assembly)
     name = asm.target if part in ("", "target") else part
     mesh, obstacles, T_world_part = part_and_obstacles(
         asm, name, table_height=0.0 if table else None

@@ -19,7 +19,7 @@ import trimesh
 from numpy.typing import NDArray
 
 from unsnap.affordance.grasp_set import GraspSet
-from unsnap.errors import check_range
+from unsnap.errors import MeshError, check_range
 from unsnap.geometry.se3 import (
     matrix_to_quat,
     quat_angle,
@@ -94,7 +94,8 @@ def _min_jerk(s: float) -> float:
 
 
 class GraspRig:
-    """A MuJoCo model of the free-floating Hand-E and one part (mesh in its own frame [m])."""
+    """A MuJoCo model of the free-floating Hand-E and one convex part (mesh in its own
+    frame [m]); a non-convex part raises `MeshError` unless `allow_convex_hull`."""
 
     def __init__(
         self,
@@ -102,8 +103,17 @@ class GraspRig:
         *,
         config: PhysicsCheckConfig | None = None,
         gripper: HandEGeometry = HANDE,
+        allow_convex_hull: bool = False,
     ) -> None:
         import mujoco
+
+        hull = part.convex_hull
+        if not allow_convex_hull and abs(hull.volume - abs(part.volume)) > 0.01 * hull.volume:
+            raise MeshError(
+                "MuJoCo collides a mesh as its convex hull and this part is not convex "
+                f"(volume {abs(part.volume):.3g} m^3 vs hull {hull.volume:.3g} m^3); decompose it "
+                "or pass allow_convex_hull=True"
+            )
 
         self._mj = mujoco
         self.config = cfg = config or PhysicsCheckConfig()

@@ -270,6 +270,24 @@ class GraspSelector:
         self.config = config or SelectionConfig()
         self.current: Selection | None = None
 
+    @classmethod
+    def from_grasps(
+        cls,
+        grasps: Any,
+        T_world_part: ArrayLike,
+        *,
+        tcp_offset: float,
+        config: SelectionConfig | None = None,
+    ) -> GraspSelector:
+        """Selector over a `GraspSet` (part frame) placed at `T_world_part` (4, 4); indices
+        of the selections are rows of `grasps`."""
+        return cls(
+            grasps.poses_in(np.asarray(T_world_part, float)),
+            tcp_offset=tcp_offset,
+            quality=grasps.quality,
+            config=config,
+        )
+
     def update(self, T_world_cmd: ArrayLike) -> Selection | None:
         prev = None if self.current is None else self.current.index
         self.current = select_grasp(
