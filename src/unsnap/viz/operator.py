@@ -11,6 +11,7 @@ import numpy as np
 from numpy.typing import NDArray
 
 from unsnap.geometry.se3 import matrix_to_quat
+from unsnap.perception.hand_landmarks import HAND_CONNECTIONS
 from unsnap.viz import style
 from unsnap.viz.backend import GuiBackend, SceneBackend
 from unsnap.viz.bodies import PoseCache
@@ -23,14 +24,7 @@ LANDMARKS = f"{ROOT}/landmarks"
 BONES = f"{ROOT}/bones"
 CAMERA_KEY = "camera"
 
-# MediaPipe's 21-keypoint hand topology (bones between landmark indices).
-HAND_BONES: tuple[tuple[int, int], ...] = (
-    (0, 1), (1, 2), (2, 3), (3, 4),
-    (0, 5), (5, 6), (6, 7), (7, 8),
-    (5, 9), (9, 10), (10, 11), (11, 12),
-    (9, 13), (13, 14), (14, 15), (15, 16),
-    (13, 17), (0, 17), (17, 18), (18, 19), (19, 20),
-)  # fmt: skip
+HAND_BONES = HAND_CONNECTIONS  # MediaPipe's 21-keypoint topology
 
 
 def draw_landmarks(
