@@ -355,6 +355,16 @@ def test_mesh_errors():
         plan_grasps("box")  # type: ignore[arg-type]
 
 
+def test_triangle_soup_is_welded_before_planning():
+    box = primitive("box:0.04,0.035,0.1")
+    soup = trimesh.Trimesh(
+        box.triangles.reshape(-1, 3), np.arange(36).reshape(12, 3), process=False
+    )
+    assert not soup.is_watertight
+    gs = plan_grasps(soup)
+    assert gs.meta["closed_mesh"] and gs.n_grasps == plan_grasps(box).n_grasps
+
+
 def test_planning_is_deterministic():
     mesh = primitive("cylinder:0.02,0.08")
     a, b = plan_grasps(mesh), plan_grasps(mesh)
@@ -462,6 +472,7 @@ def test_stand_in_cover_grasps_never_touch_the_housing():
     )
     gs, T = plan_assembly_grasps(asm, "cover")
     assert gs.n_grasps > 50, "the ribs in the window are graspable from the front"
+    assert plan_assembly_grasps(asm, "cover")[0].meta["cache"] == "memory"
     assert gs.meta["counts"]["rejected_fcl"] > 0, "some poses only fcl could reject"
     _assert_no_grasp_touches(gs, T, [housing, table_obstacle(0.0), cover])
     c1, c2 = independent_cone_cosines(cover, gs)

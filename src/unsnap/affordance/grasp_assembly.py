@@ -14,7 +14,7 @@ import trimesh
 from numpy.typing import NDArray
 
 from unsnap.affordance.grasp_set import GraspSet
-from unsnap.affordance.grasps import GraspPlanner, table_obstacle
+from unsnap.affordance.grasps import GraspPlanner, default_planner, table_obstacle
 from unsnap.errors import ConfigError
 
 F64 = NDArray[np.float64]
@@ -63,8 +63,9 @@ def plan_assembly_grasps(
     table_height: float | None = 0.0,
 ) -> tuple[GraspSet, F64]:
     """Plan grasps on `part` clear of every other part and the table; returns the grasps
-    (part frame) and T_world_part (4, 4) for placing them in the world."""
+    (part frame) and T_world_part (4, 4) for placing them in the world. Without a
+    `planner`, the shared `default_planner()` (memory-cached) is used."""
     mesh, obstacles, T_world_part = part_and_obstacles(assembly, part, table_height=table_height)
-    pl = planner or GraspPlanner()
+    pl = planner or default_planner()
     gs = pl.plan(mesh, obstacles=obstacles, R_world_part=T_world_part[:3, :3], part_name=part)
     return gs, T_world_part

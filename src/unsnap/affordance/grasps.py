@@ -46,6 +46,7 @@ __all__ = [
     "GraspPlannerConfig",
     "GraspSet",
     "ScoreWeights",
+    "default_planner",
     "plan_grasps",
     "prepare_mesh",
     "table_obstacle",
@@ -62,6 +63,7 @@ def prepare_mesh(mesh: trimesh.Trimesh, *, name: str = "part") -> trimesh.Trimes
     if not np.isfinite(np.asarray(mesh.vertices)).all():
         raise MeshError(f"{name}: the mesh has non-finite vertices")
     m = mesh.copy()
+    m.merge_vertices()
     m.update_faces(m.nondegenerate_faces())
     m.update_faces(m.unique_faces())
     m.remove_unreferenced_vertices()
@@ -307,3 +309,15 @@ class GraspPlanner:
             **{k: getattr(gs, k) for k in gs.__dataclass_fields__ if k != "meta"},
             meta={**gs.meta, "cache": "miss"},
         )
+
+
+_DEFAULT: GraspPlanner | None = None
+
+
+def default_planner() -> GraspPlanner:
+    """A process-wide planner with default settings and a memory cache, so that the viewer,
+    the session and the CLI planning the same part share one result."""
+    global _DEFAULT
+    if _DEFAULT is None:
+        _DEFAULT = GraspPlanner()
+    return _DEFAULT

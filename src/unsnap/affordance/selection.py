@@ -174,27 +174,56 @@ class Selection:
     cost: float
 
 
+@dataclass(frozen=True)
+class CandidateFrames:
+    """What distance queries need from (n, 4, 4) candidate poses, computed once.
+
+    quat, quat_flipped: (n, 4) orientations of the candidates and of their finger-swapped
+    twins; flange, approach: (n, 3) flange origins [m] and approach axes.
+    """
+
+    quat: F64
+    quat_flipped: F64
+    flange: F64
+    approach: F64
+
+    @classmethod
+    def of(cls, T_world_candidates: ArrayLike) -> CandidateFrames:
+        Tk = np.asarray(T_world_candidates, dtype=float).reshape(-1, 4, 4)
+        R = Tk[:, :3, :3]
+        return cls(
+            matrices_to_quats(R),
+            matrices_to_quats(R @ FLIP_Z[:3, :3]),
+            Tk[:, :3, 3].copy(),
+            Tk[:, :3, 2].copy(),
+        )
+
+
 def candidate_distances(
     T_world_cmd: ArrayLike,
-    T_world_candidates: ArrayLike,
+    T_world_candidates: ArrayLike | CandidateFrames,
     *,
     tcp_offset: float,
     compare_at_tcp: bool = True,
 ) -> tuple[F64, F64, NDArray[np.bool_]]:
-    """Distances from a commanded gripper pose (4, 4) to (n, 4, 4) candidates.
+    """Distances from a commanded gripper pose (4, 4) to (n, 4, 4) candidates (or their
+    precomputed `CandidateFrames`).
 
     Returns (position (n,) [m], orientation (n,) in [0, 1], flipped (n,)): the orientation
     distance is the smaller over the candidate and its finger-swapped twin; `flipped` says
     the twin was nearer."""
     Tc = np.asarray(T_world_cmd, dtype=float)
-    Tk = np.asarray(T_world_candidates, dtype=float).reshape(-1, 4, 4)
+    c = (
+        T_world_candidates
+        if isinstance(T_world_candidates, CandidateFrames)
+        else CandidateFrames.of(T_world_candidates)
+    )
     off = tcp_offset if compare_at_tcp else 0.0
     p_cmd = Tc[:3, 3] + off * Tc[:3, 2]
-    p = Tk[:, :3, 3] + off * Tk[:, :3, 2]
-    dpos = np.linalg.norm(p - p_cmd, axis=1)
+    dpos = np.linalg.norm(c.flange + off * c.approach - p_cmd, axis=1)
     q_cmd = matrix_to_quat(Tc[:3, :3])
-    d0 = orientation_distances(q_cmd, matrices_to_quats(Tk[:, :3, :3]))
-    d1 = orientation_distances(q_cmd, matrices_to_quats(Tk[:, :3, :3] @ FLIP_Z[:3, :3]))
+    d0 = orientation_distances(q_cmd, c.quat)
+    d1 = orientation_distances(q_cmd, c.quat_flipped)
     flipped = d1 < d0
     return dpos, np.where(flipped, d1, d0), flipped
 
@@ -207,6 +236,7 @@ def select_grasp(
     tcp_offset: float,
     quality: ArrayLike | None = None,
     current: int | None = None,
+    frames: CandidateFrames | None = None,
 ) -> Selection | None:
     """The best candidate in reach of the commanded gripper pose, or None.
 
@@ -216,13 +246,17 @@ def select_grasp(
     quality: (n,) candidate quality, used when `config.quality_weight` > 0.
     current: index selected on the previous tick; kept while in reach unless another ranks
         better by more than `config.switch_margin`.
+    frames: `CandidateFrames.of(T_world_candidates)`, to skip recomputing them every tick.
     """
     cfg = config or SelectionConfig()
     Tk = np.asarray(T_world_candidates, dtype=float).reshape(-1, 4, 4)
     if len(Tk) == 0:
         return None
     dpos, dori, flipped = candidate_distances(
-        T_world_cmd, Tk, tcp_offset=tcp_offset, compare_at_tcp=cfg.compare_at_tcp
+        T_world_cmd,
+        frames if frames is not None else Tk,
+        tcp_offset=tcp_offset,
+        compare_at_tcp=cfg.compare_at_tcp,
     )
     reach = (dpos < cfg.max_position_distance) & (dori < cfg.max_orientation_distance)
     if not reach.any():
@@ -268,6 +302,7 @@ class GraspSelector:
         self.quality = None if quality is None else np.asarray(quality, dtype=float)
         self.tcp_offset = float(tcp_offset)
         self.config = config or SelectionConfig()
+        self.frames = CandidateFrames.of(self.candidates)
         self.current: Selection | None = None
 
     @classmethod
@@ -297,6 +332,7 @@ class GraspSelector:
             tcp_offset=self.tcp_offset,
             quality=self.quality,
             current=prev,
+            frames=self.frames,
         )
         return self.current
 
