@@ -268,6 +268,35 @@ def test_checker_agrees_with_boolean_volumes_on_random_poses():
     np.testing.assert_array_equal(got, ref)
 
 
+def test_palm_ray_stage_only_rejects_real_collisions():
+    from unsnap.affordance.grasp_antipodal import find_pairs
+    from unsnap.affordance.grasp_poses import sweep_poses
+
+    part = primitive("plate:0.12,0.08,0.003")
+    scene = RayScene([part])
+    pts, faces = trimesh.sample.sample_surface(part, 300, seed=4)
+    pairs = find_pairs(
+        scene, pts, part.face_normals[faces], faces, mu=0.4, min_width=0.001, max_width=0.042
+    )
+    T, idx, _ = sweep_poses(
+        pairs.p1,
+        pairs.p2,
+        rotation_steps=8,
+        depth_offsets=(0.0, -0.008),
+        tcp_offset=HANDE.tcp_offset,
+    )
+    rows = np.random.default_rng(5).choice(len(T), 250, replace=False)
+    T, idx = T[rows], idx[rows]
+    opening = pairs.width[idx] + 0.008
+    checker = GripperCollisionChecker(part, part_scene=scene)
+    mid = 0.5 * (pairs.p1 + pairs.p2)[idx]
+    with_palm = checker.colliding(T, opening, interior_points=mid)
+    solid = [_manifold(part)]
+    ref = np.array([intersection_volume(T[i], opening[i], solid) > 1e-12 for i in range(len(T))])
+    assert checker.palm_ray(T, mid).sum() > 50
+    np.testing.assert_array_equal(with_palm, ref)
+
+
 # ---------------------------------------------------------------- stages alone
 
 

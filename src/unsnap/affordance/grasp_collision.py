@@ -16,7 +16,7 @@ Stages 1-2 are cheap filters; stage 3 decides every pose they do not reject.
 from __future__ import annotations
 
 from collections.abc import Sequence
-from dataclasses import dataclass, field
+from dataclasses import dataclass
 from typing import Any
 
 import numpy as np
@@ -103,7 +103,6 @@ class CollisionStats:
     fcl_checked: int = 0
     fcl: int = 0
     containment: int = 0
-    extra: dict[str, int] = field(default_factory=dict)
 
 
 class GripperCollisionChecker:
@@ -150,10 +149,12 @@ class GripperCollisionChecker:
         pads (the contacts' midpoints) [m]."""
         g = self.gripper
         z = T[:, :3, 2]
-        local_z = ((interior - T[:, :3, 3]) * z).sum(axis=1)
-        gap = local_z - (g.body_center_z + g.body_half[2])
+        local = np.einsum("mji,mj->mi", T[:, :3, :3], interior - T[:, :3, 3])
+        gap = local[:, 2] - (g.body_center_z + g.body_half[2])
+        # the segment's end, just past the housing's face, must lie inside the housing
+        under = (np.abs(local[:, 0]) < g.body_half[0]) & (np.abs(local[:, 1]) < g.body_half[1])
         hit = self.part_scene.occluded(interior, -z, np.maximum(gap, 0.0) + 1e-6)
-        return (~hit) & (gap > 0)
+        return (~hit) & (gap > 0) & under
 
     def lattice(self, T: F64, openings: F64) -> B:
         """(m,) True where an edge or centre line of a gripper box crosses a surface.

@@ -165,7 +165,9 @@ def plan_grasps(
         T_pre = retreat(T[ok], cfg.approach_distance)
         bad[ok] |= checker.colliding(T_pre, opening[ok], stats=stats)
     if not all(is_mirror_symmetric(gripper, float(w)) for w in (0.0, gripper.stroke)):
-        raise MeshError("the gripper's collision boxes are not symmetric under the finger swap")
+        # the twins' collision differs: keep a grasp only if both finger orders are free
+        ok = np.flatnonzero(~bad)
+        bad[ok] |= checker.colliding(T[ok] @ FLIP_Z, opening[ok], stats=stats)
     free = np.flatnonzero(~bad)
     lap("collision")
 
