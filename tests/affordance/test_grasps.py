@@ -509,12 +509,10 @@ def test_stand_in_cover_grasps_never_touch_the_housing():
 
 
 def test_builtin_condenser_cover_grasps_never_touch_the_housing():
-    assembly = pytest.importorskip("unsnap.assembly")
-    if not hasattr(assembly, "load_builtin"):
-        pytest.skip("the built-in assembly has not landed")
     from unsnap.affordance.grasp_assembly import plan_assembly_grasps
+    from unsnap.assembly import load_builtin
 
-    asm = assembly.load_builtin()
+    asm = load_builtin()
     gs, T = plan_assembly_grasps(asm, asm.target)
     assert gs.n_grasps > 0
     others = [p.mesh_world() for name, p in asm.parts.items() if name != asm.target]
