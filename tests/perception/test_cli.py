@@ -169,3 +169,33 @@ def test_board_image(tmp_path):
         app, ["calibrate", "board-image", "--out", str(out), "--marker-length", "0.05"]
     )
     assert bad.exit_code == 2 and "marker_length_m" in bad.output
+
+
+def test_record_camera_from_a_simulated_scene(tmp_path):
+    xml = tmp_path / "scene.xml"
+    xml.write_text(
+        '<mujoco><worldbody><geom type="plane" size="2 2 0.1"/>'
+        '<camera name="top" pos="0 0 1" xyaxes="1 0 0 0 1 0" fovy="45"/></worldbody></mujoco>'
+    )
+    out = tmp_path / "rec"
+    result = runner.invoke(
+        app,
+        [
+            "record-camera",
+            "--source",
+            f"sim:{xml}:top",
+            "--out",
+            str(out),
+            "--frames",
+            "2",
+            "--width",
+            "80",
+            "--height",
+            "60",
+        ],
+    )
+    assert result.exit_code == 0, result.output
+    with RecordedCamera(out) as cam:
+        frames = list(cam.frames())
+    assert len(frames) == 2 and frames[0].intrinsics.width == 80
+    assert np.allclose(frames[0].depth_m, 1.0)  # the floor, 1 m below, to the millimetre

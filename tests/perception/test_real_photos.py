@@ -11,6 +11,7 @@ from unsnap.perception.frame import CameraFrame
 from unsnap.perception.hand_landmarks import WRIST
 from unsnap.perception.hand_tracker import HandTracker
 from unsnap.perception.intrinsics import CameraIntrinsics
+from unsnap.perception.synthetic_hand import photo_depth, zoom_out
 
 # The photos fill the frame (wrist to index base ~270 px): a 26 deg lens at 0.45 m gives the
 # hand an adult's size, so the tracker's hand-size check holds.
@@ -23,50 +24,13 @@ def _rgb(path):
     return cv2.cvtColor(cv2.imread(str(path)), cv2.COLOR_BGR2RGB)
 
 
-def _hand_mask(rgb):
-    """Skin against the grey desk: saturation, closed and hole-filled (independent of MediaPipe)."""
-    s = cv2.cvtColor(rgb, cv2.COLOR_RGB2HSV)[..., 1]
-    m = (s > 35).astype(np.uint8)
-    m = cv2.morphologyEx(m, cv2.MORPH_CLOSE, cv2.getStructuringElement(cv2.MORPH_ELLIPSE, (21, 21)))
-    m = cv2.morphologyEx(m, cv2.MORPH_OPEN, cv2.getStructuringElement(cv2.MORPH_ELLIPSE, (5, 5)))
-    pad = np.pad(1 - m, 1, constant_values=1).astype(np.uint8)
-    flood = np.zeros((pad.shape[0] + 2, pad.shape[1] + 2), np.uint8)
-    cv2.floodFill(pad, flood, (pad.shape[1] - 1, 0), 2)
-    return (pad != 2)[1:-1, 1:-1]
-
-
 def _plane_depth(u, hand_depth_m=HAND_DEPTH_M):
     return hand_depth_m + TILT_M_PER_PX * (u - 320.0)
 
 
-def _zoom_out(rgb, scale):
-    """The photo as a camera `1/scale` times farther away would see it: shrunk, the wrist
-    side padded with the desk's colour."""
-    h, w = rgb.shape[:2]
-    small = cv2.resize(rgb, (int(w * scale), int(h * scale)), interpolation=cv2.INTER_AREA)
-    top = (h - small.shape[0]) // 2
-    # Replicating the edges continues the forearm to the left and the desk elsewhere.
-    return cv2.copyMakeBorder(
-        small, top, h - small.shape[0] - top, w - small.shape[1], 0, cv2.BORDER_REPLICATE
-    )
-
-
 def _synthetic_depth(rgb, rng, hand_depth_m=HAND_DEPTH_M):
     """Hand on a tilted plane, desk behind it at 1 m, 2 mm noise, holes, NaN, flying pixels."""
-    hand = _hand_mask(rgb)
-    h, w = hand.shape
-    uu = np.arange(w)[None, :].repeat(h, axis=0)
-    depth = np.where(hand, _plane_depth(uu, hand_depth_m), 1.0).astype(np.float32)
-    edge = (cv2.dilate(hand.astype(np.uint8), np.ones((5, 5), np.uint8)) > 0) & ~hand
-    depth[edge] = rng.uniform(hand_depth_m, 1.0, size=int(edge.sum()))
-    depth += rng.normal(0, 0.002, depth.shape).astype(np.float32)
-    holes = (
-        cv2.dilate((rng.uniform(size=(h, w)) < 0.015).astype(np.uint8), np.ones((3, 3), np.uint8))
-        > 0
-    )
-    depth[holes] = 0.0
-    depth[rng.uniform(size=(h, w)) < 0.02] = np.nan
-    return depth
+    return photo_depth(rgb, hand_depth_m=hand_depth_m, tilt_m_per_px=TILT_M_PER_PX, rng=rng)
 
 
 def _track(rgb, depth, frames=3, **cfg):
@@ -84,7 +48,7 @@ def _track(rgb, depth, frames=3, **cfg):
 def test_pipeline_on_a_real_photo_with_synthetic_depth(opencv_doc, name, scale):
     rgb = _rgb(opencv_doc(name))
     if scale != 1.0:
-        rgb = _zoom_out(rgb, scale)  # handSrc's wrist is on the image's edge
+        rgb = zoom_out(rgb, scale)  # handSrc's wrist is on the image's edge
     hand_depth = HAND_DEPTH_M / scale
     depth = _synthetic_depth(rgb, np.random.default_rng(7), hand_depth)
     results = _track(rgb, depth)

@@ -34,21 +34,33 @@ class KeypointDepths:
     hand_depth_m: float
 
 
-def _range_median(v: F64, lo: F64, hi: F64) -> tuple[F64, NDArray[np.intp]]:
-    """Row-wise median of the entries of the row-sorted `v` (n, k) within [lo, hi] (n,).
+_DEFAULT = DepthConfig()
+
+
+def _pick_median(v: NDArray[np.floating], start: NDArray[np.intp], count: NDArray[np.intp]) -> F64:
+    """Median of v[i, start_i : start_i + count_i] of the row-sorted `v`; NaN where count 0."""
+    last = v.shape[1] - 1
+    rows = np.arange(v.shape[0])
+    i1 = np.minimum(np.maximum(start + (count - 1) // 2, 0), last)
+    i2 = np.minimum(start + count // 2, last)
+    med = 0.5 * (v[rows, i1].astype(np.float64) + v[rows, i2])
+    med[count <= 0] = np.nan
+    return med
+
+
+def _range_median(
+    v: NDArray[np.floating], lo: F64 | float, hi: F64 | float
+) -> tuple[F64, NDArray[np.intp]]:
+    """Row-wise median of the entries of the row-sorted `v` (n, k) within [lo, hi].
 
     On a sorted row the entries inside a value range are contiguous, so one sort serves
     every rejection pass. NaN where a row has none; also the counts.
     """
-    n, k = v.shape
-    start = np.count_nonzero(v < lo[:, None], axis=1)
-    count = np.count_nonzero(v <= hi[:, None], axis=1) - start
-    rows = np.arange(n)
-    i1 = np.clip(start + (count - 1) // 2, 0, k - 1)
-    i2 = np.clip(start + count // 2, 0, k - 1)
-    med = 0.5 * (v[rows, i1] + v[rows, i2])
-    med[count <= 0] = np.nan
-    return med, count
+    lo_a = np.reshape(lo, (-1, 1))
+    hi_a = np.reshape(hi, (-1, 1))
+    start = (v < lo_a).sum(axis=1)
+    count = (v <= hi_a).sum(axis=1) - start
+    return _pick_median(v, start, count), count
 
 
 def _median(x: F64) -> float:
@@ -73,46 +85,48 @@ def sample_keypoint_depths(
         config: window and rejection thresholds.
         use: (n,) keypoints to consider (default all).
     """
-    c = config or DepthConfig()
+    c = config or _DEFAULT
     h, w = depth_m.shape
     n = uv.shape[0]
     r = c.window_px // 2
     ui = np.rint(uv[:, 0])
     vi = np.rint(uv[:, 1])
-    inside = np.isfinite(ui) & np.isfinite(vi) & (ui >= 0) & (ui < w) & (vi >= 0) & (vi < h)
+    with np.errstate(invalid="ignore"):
+        inside = (ui >= 0) & (ui < w) & (vi >= 0) & (vi < h)  # NaN compares False
     if use is not None:
         inside &= use
-    ui = np.where(inside, ui, 0).astype(np.intp)
-    vi = np.where(inside, vi, 0).astype(np.intp)
     offs = np.arange(-r, r + 1)
-    cols = ui[:, None] + offs  # (n, k)
-    rows = vi[:, None] + offs
-    col_ok = (cols >= 0) & (cols < w)
-    row_ok = (rows >= 0) & (rows < h)
-    patch = depth_m[np.clip(rows, 0, h - 1)[:, :, None], np.clip(cols, 0, w - 1)[:, None, :]]
-    patch = patch.reshape(n, -1).astype(np.float64)
-    in_img = (row_ok[:, :, None] & col_ok[:, None, :]).reshape(n, -1) & inside[:, None]
+    cols = np.where(inside, ui, 0).astype(np.intp)[:, None] + offs  # (n, k)
+    rows = np.where(inside, vi, 0).astype(np.intp)[:, None] + offs
+    patch = depth_m[
+        np.minimum(np.maximum(rows, 0), h - 1)[:, :, None],
+        np.minimum(np.maximum(cols, 0), w - 1)[:, None, :],
+    ]
+    patch = patch.reshape(n, -1)
     with np.errstate(invalid="ignore"):
-        ok = in_img & (patch >= c.min_depth_m) & (patch <= c.max_depth_m)  # NaN compares False
+        ok = (patch >= c.min_depth_m) & (patch <= c.max_depth_m)  # NaN compares False
+    if r > 0:
+        in_img = ((rows >= 0) & (rows < h))[:, :, None] & ((cols >= 0) & (cols < w))[:, None, :]
+        ok &= in_img.reshape(n, -1)
+    ok &= inside[:, None]
     v = np.where(ok, patch, np.inf)
     v.sort(axis=1)
 
-    nan = np.full(n, np.nan)
-    lo = np.full(n, c.min_depth_m)
-    hi = np.full(n, c.max_depth_m)
-    med1, count1 = _range_median(v, lo, hi)
+    count1 = ok.sum(axis=1)
     seen = count1 > 0
     if not seen.any():
-        return KeypointDepths(nan, np.zeros(n, dtype=bool), float("nan"))
+        return KeypointDepths(np.full(n, np.nan), np.zeros(n, dtype=bool), float("nan"))
+    med1 = _pick_median(v, np.zeros(n, dtype=np.intp), count1)
     # The hand's depth: median over keypoints; most keypoint windows lie on the hand.
     hand_ref = _median(med1[seen])
-    lo = np.full(n, hand_ref - c.hand_band_m)
-    hi = np.full(n, hand_ref + c.hand_band_m)
+    lo = hand_ref - c.hand_band_m
+    hi = hand_ref + c.hand_band_m
     med2, count2 = _range_median(v, lo, hi)
     has = count2 > 0
-    lo = np.where(has, np.maximum(lo, med2 - c.inlier_tol_m), lo)
-    hi = np.where(has, np.minimum(hi, med2 + c.inlier_tol_m), hi)
-    med3, count3 = _range_median(v, lo, hi)
+    med2_ = np.where(has, med2, hand_ref)
+    med3, count3 = _range_median(
+        v, np.maximum(lo, med2_ - c.inlier_tol_m), np.minimum(hi, med2_ + c.inlier_tol_m)
+    )
     valid = has & (count3 >= max(1, int(np.ceil(c.min_valid_fraction * v.shape[1]))))
     if valid.any():
         hand_ref = _median(med3[valid])

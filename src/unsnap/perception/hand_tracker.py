@@ -60,20 +60,24 @@ AVERAGE_PALM_BONES_M = np.array([0.087, 0.088, 0.075, 0.045])
 """MediaPipe's average-hand lengths of `PALM_BONES` [m] (from its world landmarks on the
 opencv-doc hand photos), used when a detection carries no world landmarks."""
 
+_BONE_I = np.array([i for i, _ in PALM_BONES])
+_BONE_J = np.array([j for _, j in PALM_BONES])
+
 
 def palm_scale(points: F64, valid: NDArray[np.bool_], reference: F64 | None) -> float:
     """Median ratio of measured palm-bone lengths to the reference hand's (NaN if none)."""
-    ratios = []
-    for k, (i, j) in enumerate(PALM_BONES):
-        if valid[i] and valid[j]:
-            ref = (
-                float(np.linalg.norm(reference[i] - reference[j]))
-                if reference is not None
-                else float(AVERAGE_PALM_BONES_M[k])
-            )
-            if ref > 1e-4:
-                ratios.append(float(np.linalg.norm(points[i] - points[j])) / ref)
-    return float(np.median(ratios)) if ratios else float("nan")
+    use = valid[_BONE_I] & valid[_BONE_J]
+    if not use.any():
+        return float("nan")
+    d = points[_BONE_I[use]] - points[_BONE_J[use]]
+    measured = np.sqrt(np.einsum("ij,ij->i", d, d))
+    if reference is None:
+        ref = AVERAGE_PALM_BONES_M[use]
+    else:
+        e = reference[_BONE_I[use]] - reference[_BONE_J[use]]
+        ref = np.sqrt(np.einsum("ij,ij->i", e, e))
+    ok = ref > 1e-4
+    return float(np.median(measured[ok] / ref[ok])) if ok.any() else float("nan")
 
 
 class LandmarkDetector(Protocol):

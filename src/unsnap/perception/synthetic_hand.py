@@ -194,3 +194,63 @@ def synthetic_landmarks(
         handedness=handedness,
         score=score,
     )
+
+
+def skin_mask(rgb: NDArray[np.uint8], *, min_saturation: int = 35) -> NDArray[np.bool_]:
+    """(h, w) True on a hand photographed against a plain grey/white background: saturated
+    pixels, closed, opened and hole-filled. Independent of any hand model."""
+    s = cv2.cvtColor(rgb, cv2.COLOR_RGB2HSV)[..., 1]
+    m0 = (s > min_saturation).astype(np.uint8)
+    m1 = cv2.morphologyEx(
+        m0, cv2.MORPH_CLOSE, cv2.getStructuringElement(cv2.MORPH_ELLIPSE, (21, 21))
+    )
+    m = cv2.morphologyEx(m1, cv2.MORPH_OPEN, cv2.getStructuringElement(cv2.MORPH_ELLIPSE, (5, 5)))
+    pad = np.pad(1 - m, 1, constant_values=1).astype(np.uint8)
+    flood = np.zeros((pad.shape[0] + 2, pad.shape[1] + 2), np.uint8)
+    cv2.floodFill(pad, flood, (pad.shape[1] - 1, 0), (2,))
+    return np.asarray((pad != 2)[1:-1, 1:-1])
+
+
+def photo_depth(
+    rgb: NDArray[np.uint8],
+    *,
+    hand_depth_m: float = 0.45,
+    tilt_m_per_px: float = 1e-4,
+    background_m: float = 1.0,
+    noise_std_m: float = 0.002,
+    hole_fraction: float = 0.015,
+    nan_fraction: float = 0.02,
+    rng: np.random.Generator | None = None,
+) -> NDArray[np.float32]:
+    """A synthetic depth map aligned to a photo of a hand (see `skin_mask`): the hand on a
+    plane at `hand_depth_m` + `tilt_m_per_px` * (u - w/2), the background behind, flying
+    pixels in a 2 px band around the hand, Gaussian noise, 3x3 holes (0) and NaN pixels."""
+    rng = rng or np.random.default_rng(0)
+    hand = skin_mask(rgb)
+    h, w = hand.shape
+    uu = np.arange(w)[None, :].repeat(h, axis=0)
+    depth = np.where(hand, hand_depth_m + tilt_m_per_px * (uu - w / 2), background_m).astype(
+        np.float32
+    )
+    edge = (cv2.dilate(hand.astype(np.uint8), np.ones((5, 5), np.uint8)) > 0) & ~hand
+    depth[edge] = rng.uniform(hand_depth_m, background_m, size=int(edge.sum()))
+    if noise_std_m > 0:
+        depth += rng.normal(0, noise_std_m, depth.shape).astype(np.float32)
+    if hole_fraction > 0:
+        seeds = (rng.uniform(size=(h, w)) < hole_fraction).astype(np.uint8)
+        depth[cv2.dilate(seeds, np.ones((3, 3), np.uint8)) > 0] = 0.0
+    if nan_fraction > 0:
+        depth[rng.uniform(size=(h, w)) < nan_fraction] = np.nan
+    return depth
+
+
+def zoom_out(rgb: NDArray[np.uint8], scale: float) -> NDArray[np.uint8]:
+    """A photo as a camera 1/`scale` times farther away would see it: shrunk to the right
+    edge, the rest filled by replicating the borders (the forearm continues to the left)."""
+    h, w = rgb.shape[:2]
+    small = cv2.resize(rgb, (int(w * scale), int(h * scale)), interpolation=cv2.INTER_AREA)
+    top = (h - small.shape[0]) // 2
+    out = cv2.copyMakeBorder(
+        small, top, h - small.shape[0] - top, w - small.shape[1], 0, cv2.BORDER_REPLICATE
+    )
+    return np.asarray(out, dtype=np.uint8)
