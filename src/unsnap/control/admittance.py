@@ -1,0 +1,265 @@
+"""The admittance filter of the hybrid controller: M x'' + D x' + K x = F per axis.
+
+The state is a 6-vector correction x = (translation [m], rotation vector [rad]) driven by
+the external wrench F = (force [N], torque [N m]) in the world frame. The reference pose is
+x_ref = x_hat (+) x: translation added, rotation applied on the left in the world frame
+(`apply_correction`).
+
+Discretisation. Per axis the state s = (x, v) obeys s' = A s + B F with
+A = [[0, 1], [-K/M, -D/M]], B = [0, 1/M]. Holding F constant over a step (zero-order hold):
+
+    s[k+1] = Ad s[k] + Bd F[k],   [[Ad, Bd], [0, 1]] = expm([[A, B], [0, 0]] dt)
+
+which is exact at the samples for piecewise-constant forces and, because the eigenvalues
+of Ad are exp(lambda_i dt) with Re(lambda_i) < 0, stable for every M, D > 0, K >= 0 at any
+dt. The alternative `IMPLICIT_EULER` (backward Euler: (I - dt A) s[k+1] = s[k] + dt B F[k])
+is also unconditionally stable but adds numerical damping; explicit Euler, by contrast,
+diverges as soon as dt exceeds 2 zeta / omega_n (see tests/control/test_admittance.py).
+
+Input shaping (`shape_wrench`): the force and the torque are each passed through a
+continuous (soft) deadband on their norm, then saturated in norm:
+out = F / |F| * min(max(|F| - deadband, 0), saturation). Direction is preserved, so the
+shaping does not depend on the world frame's axes.
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Mapping, Sequence
+from dataclasses import dataclass, fields
+from enum import StrEnum
+from typing import Any
+
+import numpy as np
+import scipy.linalg
+from numpy.typing import ArrayLike
+
+from unsnap.control.fast_so3 import exp_rotvec
+from unsnap.errors import ConfigError, check_range
+from unsnap.geometry.se3 import F64
+
+AXES = ("x", "y", "z", "rx", "ry", "rz")
+
+
+class Discretisation(StrEnum):
+    """How the continuous filter becomes a per-step update."""
+
+    EXACT = "exact"  # zero-order-hold matrix exponential
+    IMPLICIT_EULER = "implicit_euler"  # backward Euler
+
+
+def _six(value: ArrayLike, *, field: str, low: float, strict: bool) -> F64:
+    """A scalar, a (translation, rotation) pair or 6 values -> (6,) array, range-checked."""
+    arr = np.atleast_1d(np.asarray(value, dtype=float))
+    if arr.shape == (1,):
+        arr = np.repeat(arr, 6)
+    elif arr.shape == (2,):
+        arr = np.repeat(arr, 3)
+    elif arr.shape != (6,):
+        raise ConfigError(
+            f"expected 1, 2 (translation, rotation) or 6 values, got shape {arr.shape}",
+            field=field,
+        )
+    for i, v in enumerate(arr):
+        check_range(v, field=f"{field}[{AXES[i]}]", low=low, low_inclusive=not strict)
+        if not math.isfinite(v):
+            raise ConfigError(f"{v} is not finite", field=f"{field}[{AXES[i]}]")
+    return arr
+
+
+@dataclass(frozen=True)
+class AdmittanceConfig:
+    """Parameters of the admittance filter, validated on construction.
+
+    mass: (6,) virtual inertia, [kg] for x, y, z and [kg m^2] for the rotations, > 0.
+    damping: (6,) [N s/m] and [N m s/rad], > 0.
+    stiffness: (6,) [N/m] and [N m/rad], >= 0 (0 = no spring back to the hand target).
+    force_deadband, torque_deadband: norm deadband [N], [N m], >= 0.
+    force_saturation, torque_saturation: norm saturation after the deadband [N], [N m], > 0.
+    discretisation: `Discretisation.EXACT` (default) or `IMPLICIT_EULER`.
+
+    Each of mass, damping, stiffness accepts a scalar (all axes), a pair (translation,
+    rotation) or six values. `from_stiffness` builds one from stiffness + damping ratio.
+    """
+
+    mass: F64
+    damping: F64
+    stiffness: F64
+    force_deadband: float = 1.0
+    torque_deadband: float = 0.1
+    force_saturation: float = 80.0
+    torque_saturation: float = 8.0
+    discretisation: Discretisation = Discretisation.EXACT
+
+    def __post_init__(self) -> None:
+        set_ = object.__setattr__
+        set_(self, "mass", _six(self.mass, field="mass", low=0.0, strict=True))
+        set_(self, "damping", _six(self.damping, field="damping", low=0.0, strict=True))
+        set_(self, "stiffness", _six(self.stiffness, field="stiffness", low=0.0, strict=False))
+        for name, unit in (("force_deadband", "N"), ("torque_deadband", "N m")):
+            set_(self, name, check_range(getattr(self, name), field=name, low=0.0, unit=unit))
+        for name, unit in (("force_saturation", "N"), ("torque_saturation", "N m")):
+            set_(
+                self,
+                name,
+                check_range(
+                    getattr(self, name), field=name, low=0.0, low_inclusive=False, unit=unit
+                ),
+            )
+        try:
+            set_(self, "discretisation", Discretisation(self.discretisation))
+        except ValueError:
+            allowed = ", ".join(d.value for d in Discretisation)
+            raise ConfigError(
+                f"{self.discretisation!r} is not one of {allowed}", field="discretisation"
+            ) from None
+
+    @classmethod
+    def from_stiffness(
+        cls,
+        *,
+        stiffness: float | Sequence[float],
+        damping_ratio: float | Sequence[float],
+        mass: float | Sequence[float],
+        **kwargs: Any,
+    ) -> AdmittanceConfig:
+        """Stiffness K, damping ratio zeta (1 = critical) and mass M -> D = 2 zeta sqrt(K M).
+
+        With K = 0 the damping ratio is undefined; pass raw `damping` to the constructor.
+        """
+        K = _six(stiffness, field="stiffness", low=0.0, strict=True)
+        zeta = _six(damping_ratio, field="damping_ratio", low=0.0, strict=True)
+        M = _six(mass, field="mass", low=0.0, strict=True)
+        return cls(mass=M, damping=2.0 * zeta * np.sqrt(K * M), stiffness=K, **kwargs)
+
+    @classmethod
+    def from_dict(cls, data: Mapping[str, Any], *, source: str | None = None) -> AdmittanceConfig:
+        """Build from a mapping (a YAML section). Either mass/damping/stiffness, or
+        mass/stiffness/damping_ratio; unknown keys are refused with the allowed ones."""
+        allowed = {f.name for f in fields(cls)} | {"damping_ratio"}
+        unknown = set(data) - allowed
+        if unknown:
+            raise ConfigError(
+                f"unknown keys {sorted(unknown)}; allowed: {sorted(allowed)}",
+                source=source,
+                field="admittance",
+            )
+        try:
+            kw = dict(data)
+            if "damping_ratio" in kw:
+                if "damping" in kw:
+                    raise ConfigError("give damping or damping_ratio, not both", field="damping")
+                return cls.from_stiffness(**kw)
+            return cls(**kw)
+        except ConfigError as e:
+            raise ConfigError(str(e), source=source, field=e.field) from None
+        except TypeError as e:
+            raise ConfigError(str(e), source=source, field="admittance") from None
+
+    @property
+    def natural_frequency(self) -> F64:
+        """(6,) omega_n = sqrt(K / M) [rad/s]."""
+        return np.sqrt(self.stiffness / self.mass)
+
+    @property
+    def damping_ratio(self) -> F64:
+        """(6,) zeta = D / (2 sqrt(K M)); inf where K = 0."""
+        with np.errstate(divide="ignore"):
+            return self.damping / (2.0 * np.sqrt(self.stiffness * self.mass))
+
+
+def discretise(
+    mass: float, damping: float, stiffness: float, dt: float, method: Discretisation
+) -> tuple[F64, F64]:
+    """One axis: (Ad (2, 2), Bd (2,)) of s[k+1] = Ad s[k] + Bd F[k], s = (x, v)."""
+    A = np.array([[0.0, 1.0], [-stiffness / mass, -damping / mass]])
+    B = np.array([0.0, 1.0 / mass])
+    if method is Discretisation.EXACT:
+        aug = np.zeros((3, 3))
+        aug[:2, :2] = A * dt
+        aug[:2, 2] = B * dt
+        E = scipy.linalg.expm(aug)
+        return E[:2, :2], E[:2, 2]
+    Ad = np.linalg.inv(np.eye(2) - dt * A)
+    return Ad, Ad @ (B * dt)
+
+
+def shape_wrench(wrench: ArrayLike, config: AdmittanceConfig) -> F64:
+    """(6,) -> (6,): soft deadband then norm saturation, separately on force and torque."""
+    fx, fy, fz, tx, ty, tz = np.asarray(wrench, dtype=float).tolist()
+    nf = math.sqrt(fx * fx + fy * fy + fz * fz)
+    nt = math.sqrt(tx * tx + ty * ty + tz * tz)
+    mf = min(max(nf - config.force_deadband, 0.0), config.force_saturation)
+    mt = min(max(nt - config.torque_deadband, 0.0), config.torque_saturation)
+    sf = mf / nf if mf > 0.0 else 0.0
+    st = mt / nt if mt > 0.0 else 0.0
+    return np.array((fx * sf, fy * sf, fz * sf, tx * st, ty * st, tz * st))
+
+
+class AdmittanceFilter:
+    """The discretised filter for one arm. `step(wrench)` advances one `dt` and returns x.
+
+    The state (x, v) are (6,) arrays: the correction [m, rad] and its rate [m/s, rad/s].
+    """
+
+    def __init__(self, config: AdmittanceConfig, dt: float):
+        self.config = config
+        self.dt = check_range(dt, field="dt", low=0.0, low_inclusive=False, high=1.0, unit="s")
+        coeffs = np.empty((6, 6))
+        for i in range(6):
+            Ad, Bd = discretise(
+                float(config.mass[i]),
+                float(config.damping[i]),
+                float(config.stiffness[i]),
+                self.dt,
+                config.discretisation,
+            )
+            coeffs[i] = (Ad[0, 0], Ad[0, 1], Ad[1, 0], Ad[1, 1], Bd[0], Bd[1])
+        # Per-axis (a11, a12, a21, a22, b1, b2) as python floats: six 2x2 updates in plain
+        # arithmetic cost less than a dozen numpy calls on 6-vectors.
+        self._coeffs = [tuple(row) for row in coeffs.tolist()]
+        self._x = [0.0] * 6
+        self._v = [0.0] * 6
+
+    @property
+    def x(self) -> F64:
+        """(6,) the correction [m, rad]."""
+        return np.array(self._x)
+
+    @property
+    def v(self) -> F64:
+        """(6,) its rate [m/s, rad/s]."""
+        return np.array(self._v)
+
+    def reset(self) -> None:
+        """Zero correction at rest (entering HYBRID: x_ref = x_hat, no jump)."""
+        self._x = [0.0] * 6
+        self._v = [0.0] * 6
+
+    def step(self, wrench: ArrayLike, *, shaped: bool = False) -> F64:
+        """Advance one step with the external wrench (6,) [N, N m], world frame, about the
+        TCP; deadband and saturation are applied unless `shaped` says it already was.
+        Returns the new correction x (6,) [m, rad] (a copy)."""
+        f = np.asarray(wrench, dtype=float) if shaped else shape_wrench(wrench, self.config)
+        xs, vs = self._x, self._v
+        nx, nv = [0.0] * 6, [0.0] * 6
+        for i, (fi, (a11, a12, a21, a22, b1, b2)) in enumerate(
+            zip(f.tolist(), self._coeffs, strict=True)
+        ):
+            xi, vi = xs[i], vs[i]
+            nx[i] = a11 * xi + a12 * vi + b1 * fi
+            nv[i] = a21 * xi + a22 * vi + b2 * fi
+        self._x, self._v = nx, nv
+        return np.array(nx)
+
+
+def apply_correction(T_world_hat: ArrayLike, x: ArrayLike) -> F64:
+    """x_ref = x_hat (+) x: T (4, 4) with the translation x[:3] [m] added and the rotation
+    vector x[3:] [rad] applied on the left (about world axes, through the TCP)."""
+    T = np.array(T_world_hat, dtype=float)
+    c = np.asarray(x, dtype=float)
+    T[:3, 3] += c[:3]
+    _, _, _, rx, ry, rz = c.tolist()
+    if rx != 0.0 or ry != 0.0 or rz != 0.0:
+        T[:3, :3] = exp_rotvec(rx, ry, rz) @ T[:3, :3]
+    return T

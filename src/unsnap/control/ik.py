@@ -1,0 +1,264 @@
+"""Differential inverse kinematics for the 7-DoF arm: damped least squares with a
+null-space posture task and joint position/velocity limits.
+
+Chosen over mink's QP after measuring both on the same model (benchmarks/ik_compare.py,
+also printed by benchmarks/control_tick.py): the same convergence and limit behaviour in
+the tests, at a fraction of the cost per step. One step, at joints q (7,) [rad]:
+
+1. Task: e = (p_target - p, w_r * log(R_target R^T)) (6,) with w_r the orientation weight
+   [m/rad]; J_w = diag(1, 1, 1, w_r, w_r, w_r) J (6, 7); dx = gain * e.
+2. Damped least squares: dq = J_w^T (J_w J_w^T + lambda^2 I)^-1 dx. lambda^2 grows as the
+   manipulability w = sqrt(det(J_w J_w^T)) falls under a threshold w0 (Nakamura-Hanafusa:
+   lambda^2 = lambda0^2 + lambda_s^2 (1 - w / w0)^2), so the step stays bounded near
+   singularities (arm stretched, wrist aligned).
+3. Posture in the null space: + (I - J_w^# J_w) k_p dt (q_posture - q).
+4. Limits: the step is scaled down uniformly so no joint exceeds its velocity limit
+   (keeping the Cartesian direction), then any joint that would leave its position range
+   (minus a margin) is fixed at the bound and the task is solved again with the others
+   (at most three passes; a final clip guarantees the bounds).
+
+The result says whether a limit was active; `RangeOfMotionMonitor` turns a task error that
+persists while limited into the "range of motion exceeded" signal.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+import numpy as np
+import scipy.linalg.lapack as lapack
+from numpy.typing import ArrayLike
+
+from unsnap.control.fast_so3 import rotvec_between
+from unsnap.control.kinematics import ArmKinematics
+from unsnap.errors import ConfigError, check_range
+from unsnap.geometry.se3 import F64
+
+
+@dataclass(frozen=True)
+class IKConfig:
+    """Damped-least-squares IK settings.
+
+    orientation_weight: [m/rad] how much 1 rad of orientation error counts against 1 m.
+    gain: fraction (0, 1] of the task error removed per step.
+    damping: [m^2] base lambda0^2.
+    singular_damping: [m^2] extra lambda_s^2 reached at zero manipulability.
+    manipulability_threshold: w0 [m^6 ... dimensionless mix] below which damping grows;
+        the default is about the 3rd percentile of w over the iiwa's joint space
+        (the home pose has w = 5.4e-4, a stretched arm 0).
+    posture_gain: [1/s] rate at which the null space pulls toward the posture.
+    velocity_fraction: (0, 1] fraction of the rated joint speeds the IK may use.
+    limit_margin: [rad] distance kept from the joint position limits.
+    task_speed, task_angular_speed: [m/s], [rad/s] the most one step asks of the TCP (the
+        Cartesian limiter upstream keeps the command far below; this only matters for far
+        targets, where it keeps the linearisation valid).
+    """
+
+    orientation_weight: float = 0.2
+    gain: float = 1.0
+    damping: float = 1e-8
+    singular_damping: float = 2.5e-3
+    manipulability_threshold: float = 2e-5
+    posture_gain: float = 1.0
+    velocity_fraction: float = 0.9
+    limit_margin: float = math.radians(2.0)
+    task_speed: float = 1.0
+    task_angular_speed: float = 3.0
+
+    def __post_init__(self) -> None:
+        check_range(
+            self.orientation_weight,
+            field="orientation_weight",
+            low=0.0,
+            low_inclusive=False,
+            high=10.0,
+            unit="m/rad",
+        )
+        check_range(self.gain, field="gain", low=0.0, low_inclusive=False, high=1.0)
+        check_range(self.damping, field="damping", low=0.0, high=1.0, unit="m^2")
+        check_range(self.singular_damping, field="singular_damping", low=0.0, high=1.0, unit="m^2")
+        check_range(self.manipulability_threshold, field="manipulability_threshold", low=0.0)
+        check_range(self.posture_gain, field="posture_gain", low=0.0, high=1000.0, unit="1/s")
+        check_range(
+            self.velocity_fraction,
+            field="velocity_fraction",
+            low=0.0,
+            low_inclusive=False,
+            high=1.0,
+        )
+        check_range(self.limit_margin, field="limit_margin", low=0.0, high=0.5, unit="rad")
+        check_range(self.task_speed, field="task_speed", low=0.0, low_inclusive=False, unit="m/s")
+        check_range(
+            self.task_angular_speed,
+            field="task_angular_speed",
+            low=0.0,
+            low_inclusive=False,
+            unit="rad/s",
+        )
+
+
+@dataclass(slots=True)
+class IKResult:
+    """One IK step.
+
+    q: (7,) joints after the step [rad]; dq: (7,) the step [rad].
+    error: (6,) pose error at the input q, before the step (position [m], rotation vector
+        [rad], world frame; target minus current).
+    position_error [m], orientation_error [rad]: its norms.
+    joint_limited: a position limit stopped at least one joint this step.
+    velocity_scaled: the step was scaled down to respect the joint speeds.
+    damped: manipulability under the threshold, extra damping in use.
+    task_clamped: the error was farther than one step at the task speed; only part of it
+        was asked for.
+    manipulability: w = sqrt(det(J_w J_w^T)) at the input q.
+    """
+
+    q: F64
+    dq: F64
+    error: F64
+    position_error: float
+    orientation_error: float
+    joint_limited: bool
+    velocity_scaled: bool
+    damped: bool
+    task_clamped: bool
+    manipulability: float
+
+    @property
+    def limited(self) -> bool:
+        """A joint position or speed limit, or the singularity damping, shaped this step."""
+        return self.joint_limited or self.velocity_scaled or self.damped
+
+
+class DifferentialIK:
+    """DLS IK on an `ArmKinematics` model. Holds no state between steps but scratch arrays."""
+
+    def __init__(self, kinematics: ArmKinematics, config: IKConfig | None = None):
+        self.kin = kinematics
+        self.config = config or IKConfig()
+        c = self.config
+        lim = kinematics.limits
+        if lim.n != kinematics.n:
+            raise ConfigError(
+                f"limits for {lim.n} joints, model has {kinematics.n}", field="limits"
+            )
+        self._lo = lim.lower + c.limit_margin
+        self._hi = lim.upper - c.limit_margin
+        self._vmax = c.velocity_fraction * lim.velocity
+        wr = c.orientation_weight
+        self._w = np.array([1.0, 1.0, 1.0, wr, wr, wr])
+        self._gw = c.gain * self._w
+        self._inv_vmax = 1.0 / self._vmax
+        self._mid = 0.5 * (self._lo + self._hi)
+        self._half = 0.5 * (self._hi - self._lo)
+        self._zero = np.zeros(kinematics.n)
+        self._wcol = self._w[:, None].copy()
+        self._eye6 = np.eye(6)
+        self._J = np.zeros((6, kinematics.n))
+
+    def _solve(self, Jw: F64, dx: F64, z: F64, lam2: float) -> tuple[F64, float]:
+        """dq = Jw^T A^-1 (dx - Jw z) + z with A = Jw Jw^T + lam2 I (the DLS step plus the
+        posture z projected into the damped null space, I - Jw^T A^-1 Jw); also
+        prod(diag(chol(A))) = sqrt(det A)."""
+        A = Jw @ Jw.T
+        A += lam2 * self._eye6
+        b = dx - Jw @ z if z is not self._zero else dx
+        c, y, info = lapack.dposv(A, b)
+        if info != 0:  # not positive definite: only at lam2 = 0 and an exact singularity
+            y = np.linalg.lstsq(A, b, rcond=None)[0]
+            return Jw.T @ y + z, 0.0
+        d = c.ravel()[::7].tolist()
+        return Jw.T @ y + z, d[0] * d[1] * d[2] * d[3] * d[4] * d[5]
+
+    def step(
+        self,
+        q: ArrayLike,
+        T_world_target: ArrayLike,
+        dt: float,
+        q_posture: ArrayLike | None = None,
+    ) -> IKResult:
+        """One step from joints q (7,) toward T_world_target (4, 4), for a cycle of dt [s]
+        (which sets the joint-speed bound); q_posture (7,) is the null-space posture
+        (default: none, the null space is left alone)."""
+        c = self.config
+        kin = self.kin
+        q = np.asarray(q, dtype=float)
+        T = np.asarray(T_world_target, dtype=float)
+        kin.update(q)
+        J = self._J
+        kin.jacobian_into(J)
+        px, py, pz = (T[:3, 3] - kin.data.site_xpos[kin._tcp]).tolist()
+        rx, ry, rz = rotvec_between(T[:3, :3], kin.data.site_xmat[kin._tcp].reshape(3, 3))
+        e = np.array((px, py, pz, rx, ry, rz))
+        ep = math.sqrt(px * px + py * py + pz * pz)
+        er = math.sqrt(rx * rx + ry * ry + rz * rz)
+
+        # Ask for at most one step at the task speeds: keeps the linearisation honest
+        # for far targets and the step bounded at the workspace boundary.
+        dx = e * self._gw
+        sp = c.gain * ep / (c.task_speed * dt)
+        sr = c.gain * er / (c.task_angular_speed * dt)
+        task_clamped = sp > 1.0 or sr > 1.0
+        if task_clamped:
+            dx *= 1.0 / max(sp, sr)
+        J *= self._wcol
+        if q_posture is None or c.posture_gain == 0.0:
+            z = self._zero
+        else:
+            z = min(1.0, c.posture_gain * dt) * (np.asarray(q_posture, dtype=float) - q)
+
+        lam2 = c.damping
+        dq, manip = self._solve(J, dx, z, lam2)
+        w0 = c.manipulability_threshold
+        damped = manip < w0
+        if damped:
+            lam2 = lam2 + c.singular_damping * (1.0 - manip / w0) ** 2
+            dq, _ = self._solve(J, dx, z, lam2)
+
+        ratio = float((np.abs(dq) * self._inv_vmax).max()) / dt
+        velocity_scaled = ratio > 1.0
+        if velocity_scaled:
+            dq *= 1.0 / ratio
+        q_new = q + dq
+        joint_limited = bool((np.abs(q_new - self._mid) > self._half).any())
+        if joint_limited:
+            dq = self._limit_position(q, J, dx, z, dq, lam2, dt)
+            q_new = q + dq
+        return IKResult(
+            q=q_new,
+            dq=dq,
+            error=e,
+            position_error=ep,
+            orientation_error=er,
+            joint_limited=joint_limited,
+            velocity_scaled=velocity_scaled,
+            damped=damped,
+            task_clamped=task_clamped,
+            manipulability=manip,
+        )
+
+    def _limit_position(
+        self, q: F64, Jw: F64, dx: F64, z: F64, dq: F64, lam2: float, dt: float
+    ) -> F64:
+        """Fix the joints that would leave [lower + margin, upper - margin] at the bound and
+        solve the task again with the rest (joints already outside may only move back)."""
+        vstep = self._vmax * dt
+        lo = np.maximum(-vstep, np.minimum(0.0, self._lo - q))
+        hi = np.minimum(vstep, np.maximum(0.0, self._hi - q))
+        free = np.ones(q.shape[0])
+        dq_fixed = np.zeros(q.shape[0])
+        total = dq
+        for _ in range(3):
+            out = (total < lo) | (total > hi)
+            if not out.any():
+                return total
+            dq_fixed = np.where(out, np.clip(total, lo, hi), dq_fixed)
+            free = np.where(out, 0.0, free)
+            dq, _ = self._solve(Jw * free, dx - Jw @ dq_fixed, z * free, lam2)
+            dq *= free
+            ratio = float((np.abs(dq) / vstep).max())
+            if ratio > 1.0:
+                dq *= 1.0 / ratio
+            total = dq_fixed + dq
+        return np.clip(total, lo, hi)

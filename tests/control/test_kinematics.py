@@ -1,0 +1,60 @@
+"""The IK's own arm model: same forward kinematics as the simulated cell, Jacobian equal to
+finite differences, and no coupling to the simulator's state."""
+
+import numpy as np
+import pytest
+
+from unsnap.control.kinematics import ArmKinematics, T_world_base_from_mount
+from unsnap.robots.sim.sim import SimCell
+
+
+@pytest.fixture(scope="module")
+def cell():
+    return SimCell()
+
+
+@pytest.mark.parametrize("arm", ["left", "right"])
+def test_forward_kinematics_matches_the_cell(cell, arm):
+    mount = next(a for a in cell.config.arms if a.name == arm)
+    kin = ArmKinematics(T_world_base_from_mount(mount.base_pos, mount.base_yaw))
+    rng = np.random.default_rng(1)
+    sim_arm = cell.arms[arm]
+    import mujoco
+
+    for _ in range(10):
+        q = rng.uniform(kin.limits.lower, kin.limits.upper)
+        cell.data.qpos[sim_arm._qadr] = q
+        mujoco.mj_kinematics(cell.model, cell.data)
+        np.testing.assert_allclose(kin.fk(q), cell.T_world_site(sim_arm.tcp_site), atol=1e-12)
+        np.testing.assert_allclose(kin.T_world_ft(), cell.T_world_site(sim_arm.ft_site), atol=1e-12)
+    cell.reset()
+
+
+def test_jacobian_matches_finite_differences():
+    kin = ArmKinematics(T_world_base_from_mount((0.3, -0.5, 0.0), 1.2))
+    from unsnap.control.fast_so3 import rotvec_between
+
+    rng = np.random.default_rng(2)
+    J = np.zeros((6, 7))
+    for _ in range(5):
+        q = rng.uniform(kin.limits.lower, kin.limits.upper)
+        kin.update(q)
+        kin.jacobian_into(J)
+        T0 = kin.T_world_tcp()
+        h = 1e-7
+        for i in range(7):
+            dq = np.zeros(7)
+            dq[i] = h
+            T1 = kin.fk(q + dq)
+            num = np.concatenate(
+                [(T1[:3, 3] - T0[:3, 3]) / h, np.array(rotvec_between(T1[:3, :3], T0[:3, :3])) / h]
+            )
+            np.testing.assert_allclose(J[:, i], num, atol=1e-6)
+
+
+def test_model_has_seven_joints_and_leaves_the_simulator_alone(cell):
+    before = cell.data.qpos.copy()
+    kin = ArmKinematics(T_world_base_from_mount((-0.55, -0.75, 0.0), np.pi / 2))
+    assert kin.model.nq == kin.model.nv == 7
+    kin.fk(np.ones(7) * 0.3)
+    np.testing.assert_array_equal(cell.data.qpos, before)
