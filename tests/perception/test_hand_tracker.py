@@ -72,12 +72,14 @@ def test_pose_in_camera_and_world_frames(K640):
 def test_lost_hand_gives_no_pose_and_stale_pose_expires(K640):
     view, hl = _scene(K640, (-0.08, 0.0, 0.5))
     tr, det = _tracker(stale_after_s=0.2)
-    det.queue += [[hl], []]
+    det.queue += [[hl], [], [hl]]
     assert tr.process(_frame(K640, 0.0, view.depth_m)).pose is not None
+    assert tr.latest(0.1) is not None  # a 1 kHz loop between frames reuses the frame's pose
+    assert tr.latest(0.21) is None  # stale (the camera stalled): the consumer holds still
     lost = tr.process(_frame(K640, 1 / 30, view.depth_m))
     assert lost.pose is None and lost.status == "no_hand"
-    assert tr.latest(0.1) is not None  # recent enough: the consumer may still use it
-    assert tr.latest(0.21) is None  # stale: the consumer holds still
+    assert tr.latest(1 / 30) is None  # lost: hold still at once
+    assert tr.process(_frame(K640, 2 / 30, view.depth_m)).pose is not None
 
 
 def test_reacquired_hand_starts_a_new_track_without_sliding(K640):
@@ -104,7 +106,7 @@ def test_a_jump_is_rejected_then_reacquired_as_a_new_track(K640):
     r1 = tr.process(_frame(K640, 1 / 30, view_b.depth_m))
     r2 = tr.process(_frame(K640, 2 / 30, view_b.depth_m))
     assert r1.pose is None and r1.status == "outlier" and r2.status == "outlier"
-    assert tr.latest(2 / 30).track_id == first.track_id  # still the pre-jump pose
+    assert tr.latest(2 / 30) is None  # no pose while the jump is unconfirmed
     r3 = tr.process(_frame(K640, 3 / 30, view_b.depth_m))
     assert r3.status == "ok" and r3.pose.track_id != first.track_id
 

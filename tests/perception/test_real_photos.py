@@ -109,3 +109,17 @@ def test_reports_no_hand_on_images_without_one(opencv_doc):
     for name, rgb in _no_hand_images(opencv_doc).items():
         results = _track(rgb, depth, frames=2)
         assert all(r.status == "no_hand" and r.pose is None for r in results), name
+
+
+def test_rgb_only_pnp_mode_on_a_real_photo(opencv_doc):
+    rgb = _rgb(opencv_doc("handDst.jpg"))
+    rgbd = _track(rgb, _synthetic_depth(rgb, np.random.default_rng(7)), frames=1)[-1].pose
+    rgb_only = _track(rgb, None, frames=1)[-1].pose  # mode "auto" without depth: PnP
+    assert rgb_only.source == "rgb_pnp" and rgb_only.handedness == "left"
+    # The photo's lens was chosen so the hand has MediaPipe's average size at its depth, so the
+    # metric PnP distance agrees with the depth map's; in general it scales with hand size.
+    assert np.linalg.norm(rgb_only.T_cam_hand_raw[:3, 3] - rgbd.T_cam_hand_raw[:3, 3]) < 0.02
+    # Across the image the hand's x axis agrees; out of the image plane it does not, since the
+    # synthetic depth is a flat plane and MediaPipe's 3D hand is not.
+    a, b = rgbd.T_cam_hand_raw[:2, 0], rgb_only.T_cam_hand_raw[:2, 0]
+    assert np.degrees(np.arccos(a @ b / np.linalg.norm(a) / np.linalg.norm(b))) < 10.0

@@ -126,7 +126,6 @@ class _Track:
         self.last_uv: F64 | None = None
         self.last_t = -math.inf
         self.rejected = 0
-        self.last_pose: HandPose | None = None
 
     def restart(self, track_id: int) -> None:
         self.pos_filter.reset()
@@ -157,6 +156,7 @@ class HandTracker:
         self._tracks: dict[Handedness, _Track] = {}
         self._selected: Handedness | None = None
         self._track_ids = 0
+        self._current: HandPose | None = None
         self._thumb_base = int(self.config.thumb_base)
 
     # ------------------------------------------------------------------ public
@@ -178,6 +178,7 @@ class HandTracker:
             pose, status = self._track_hand(frame, hl)
             observations.append(HandObservation(hl, pose, status))
         pose, status = self._select(observations)
+        self._current = pose
         t2 = time.perf_counter()
         return TrackResult(
             timestamp_s=frame.timestamp_s,
@@ -188,11 +189,10 @@ class HandTracker:
         )
 
     def latest(self, now_s: float) -> HandPose | None:
-        """The selected hand's last pose if it is fresher than `stale_after_s`, else None.
-        `now_s` is on the camera source's clock (see `CameraFrame.timestamp_s`)."""
-        if self._selected is None:
-            return None
-        pose = self._tracks[self._selected].last_pose
+        """The pose of the last processed frame if it had one and it is not older than
+        `stale_after_s` at `now_s`, else None (hold still). For a control loop faster than
+        the camera; `now_s` is on the camera source's clock (see `CameraFrame.timestamp_s`)."""
+        pose = self._current
         if pose is None or pose.age_s(now_s) > self.config.stale_after_s:
             return None
         return pose
@@ -201,9 +201,9 @@ class HandTracker:
         """Forget all tracks (filters restart; track ids keep increasing)."""
         for tr in self._tracks.values():
             tr.restart(self._new_track_id())
-            tr.last_pose = None
             tr.last_t = -math.inf
         self._selected = None
+        self._current = None
 
     def close(self) -> None:
         self.detector.close()
@@ -349,7 +349,6 @@ class HandTracker:
             track_id=track.track_id,
             source=source,
         )
-        track.last_pose = pose
         return pose, "ok"
 
     @staticmethod

@@ -22,8 +22,10 @@ from unsnap.perception.intrinsics import CameraIntrinsics
 
 F64 = NDArray[np.float64]
 
-MAX_REPROJECTION_RMS_PX = 12.0
-"""A PnP fit worse than this [px] is rejected (the landmarks are inconsistent)."""
+MAX_REPROJECTION_FRACTION = 0.06
+"""A PnP fit whose reprojection rms exceeds this fraction of the hand's image size (the
+diagonal of its landmarks' bounding box) is rejected: the landmarks are inconsistent.
+MediaPipe's world and image landmarks of a real photo disagree by about 2 % of it."""
 
 
 @dataclass(frozen=True)
@@ -41,10 +43,10 @@ def pnp_keypoints(
     landmarks: HandLandmarks,
     intrinsics: CameraIntrinsics,
     *,
-    max_rms_px: float = MAX_REPROJECTION_RMS_PX,
+    max_rms_fraction: float = MAX_REPROJECTION_FRACTION,
 ) -> PnPResult | None:
     """3D keypoints in the camera frame from one hand's landmarks, or None if the fit fails,
-    lands behind the camera or reprojects worse than `max_rms_px`."""
+    lands behind the camera or reprojects worse than `max_rms_fraction` of the hand's size."""
     if landmarks.world_m is None:
         return None
     inside = intrinsics.contains(landmarks.uv)
@@ -65,7 +67,8 @@ def pnp_keypoints(
         return None
     proj, _ = cv2.projectPoints(obj, rvec, tvec, K, dist)
     rms = float(np.sqrt(np.mean(np.sum((proj.reshape(-1, 2) - img) ** 2, axis=1))))
-    if not np.isfinite(rms) or rms > max_rms_px:
+    size_px = float(np.linalg.norm(img.max(axis=0) - img.min(axis=0)))
+    if not np.isfinite(rms) or rms > max_rms_fraction * size_px:
         return None
     T = np.eye(4)
     T[:3, :3] = R
