@@ -6,12 +6,19 @@ import socket
 
 import pytest
 
+from unsnap.robots.sim.cell import CellConfig, condenser_boxes
 from unsnap.robots.sim.sim import SimCell
+
+
+def box_cell() -> SimCell:
+    """The cell with the appliance as two boxes, "housing" and "cover" (simple geoms)."""
+    bodies, welds = condenser_boxes()
+    return SimCell(CellConfig(bodies=bodies, welds=welds))
 
 
 @pytest.fixture(scope="module")
 def cell() -> SimCell:
-    return SimCell()
+    return box_cell()
 
 
 @pytest.fixture()

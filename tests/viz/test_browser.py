@@ -13,8 +13,8 @@ from pathlib import Path
 import numpy as np
 import pytest
 
+from tests.viz.conftest import box_cell
 from tests.viz.helpers import make_candidates, make_directions, make_hooks
-from unsnap.robots.sim.sim import SimCell
 from unsnap.viz import ArmStatus, BodyPoses, EStop, Viewer, ViewerFrame
 
 CHROMIUM = Path("/usr/bin/chromium")
@@ -61,7 +61,7 @@ def test_viewer_renders_and_the_estop_button_reaches_the_server(
 ) -> None:
     sync_api = pytest.importorskip("playwright.sync_api")
     out = _artifacts(tmp_path)
-    cell = SimCell()
+    cell = box_cell()
     viewer = Viewer(cell.model, port=free_port, hooks=make_hooks(), rate_hz=20.0)
     grasps, directions = (make_candidates(6),), make_directions()
     arms = (ArmStatus("left"), ArmStatus("right"))

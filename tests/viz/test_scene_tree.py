@@ -8,6 +8,7 @@ from types import SimpleNamespace
 import numpy as np
 import pytest
 
+from tests.viz.conftest import box_cell
 from tests.viz.helpers import make_hooks
 from unsnap.errors import ConfigError
 from unsnap.geometry.se3 import make_transform, matrix_to_quat
@@ -70,7 +71,7 @@ def test_geoms_are_where_the_simulation_has_them(cell: SimCell) -> None:
 
 
 def test_only_moved_bodies_are_resent() -> None:
-    cell = SimCell()
+    cell = box_cell()
     v = _viewer(cell)
     assert v.robots is not None
     n_bodies = len(v.robots.bodies.ids)

@@ -8,6 +8,7 @@ import time
 
 import numpy as np
 
+from tests.viz.conftest import box_cell
 from tests.viz.helpers import make_candidates, make_directions, make_hooks
 from unsnap.robots.sim.sim import SimCell
 from unsnap.viz import ArmStatus, BodyPoses, HandView, Viewer, ViewerFrame
@@ -76,7 +77,7 @@ def _frame(cell: SimCell, k: int) -> ViewerFrame:
 
 
 def test_the_viser_scene_has_the_same_nodes_as_the_memory_scene(free_port: int) -> None:
-    cell = SimCell()
+    cell = box_cell()
     mem = Viewer(cell.model, headless=True, hooks=make_hooks())
     live = Viewer(cell.model, port=free_port, background=False, hooks=make_hooks())
     try:

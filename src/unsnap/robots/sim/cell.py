@@ -110,11 +110,16 @@ def condenser_boxes(
 
 
 def _default_bodies() -> tuple[BodySpec, ...]:
-    return condenser_boxes()[0]
+    """The built-in condenser unit (assembly/data/condenser_unit.yaml), box-decomposed."""
+    from unsnap.robots.sim.appliance import builtin_appliance
+
+    return builtin_appliance()[0]
 
 
 def _default_welds() -> tuple[WeldSpec, ...]:
-    return condenser_boxes()[1]
+    from unsnap.robots.sim.appliance import builtin_appliance
+
+    return builtin_appliance()[1]
 
 
 @dataclass(frozen=True)

@@ -1,0 +1,67 @@
+"""The appliance of an `Assembly` as free bodies of the simulated cell.
+
+Each part becomes one free body at its assembled pose, with its stated mass; its collision
+shape is the exact box decomposition (`boxes.py`) of its mesh with the snap-fit
+engagement regions (tongues, lips, windows) cut away: the hooks act through the snap-fit
+force law (`snapfits.py`), not through contact with their lips.
+"""
+
+from __future__ import annotations
+
+from functools import lru_cache
+
+from unsnap.assembly.model import Assembly
+from unsnap.geometry.se3 import matrix_to_quat, transform_inverse
+from unsnap.robots.sim.boxes import box_decomposition
+from unsnap.robots.sim.cell import BodySpec, GeomSpec, WeldSpec
+
+PART_COLOURS = ((0.82, 0.83, 0.80, 1.0), (0.93, 0.93, 0.90, 0.55), (0.6, 0.7, 0.8, 1.0))
+PART_FRICTION = (0.5, 0.005, 0.0001)
+
+
+def appliance_bodies(assembly: Assembly) -> tuple[BodySpec, ...]:
+    from unsnap.affordance.directions import body_meshes
+
+    meshes = body_meshes(assembly)
+    bodies = []
+    for i, (name, part) in enumerate(assembly.parts.items()):
+        mesh = meshes[name].copy()
+        mesh.apply_transform(transform_inverse(part.T_world_part))
+        centres, halves = box_decomposition(mesh)
+        rgba = PART_COLOURS[1] if name == assembly.target else PART_COLOURS[i % 2 * 2]
+        geoms = tuple(
+            GeomSpec(
+                "box",
+                tuple(map(float, h)),
+                pos=tuple(map(float, c)),
+                rgba=rgba,
+                friction=PART_FRICTION,
+            )
+            for c, h in zip(centres, halves, strict=True)
+        )
+        T = part.T_world_part
+        bodies.append(
+            BodySpec(
+                name=name,
+                mass=part.mass,
+                pos=tuple(map(float, T[:3, 3])),
+                quat=tuple(map(float, matrix_to_quat(T[:3, :3]))),
+                geoms=geoms,
+            )
+        )
+    return tuple(bodies)
+
+
+def appliance_welds(assembly: Assembly) -> tuple[WeldSpec, ...]:
+    """Rigid welds for every (hook part, catch part) pair: a stand-in for the snap-fits when
+    the force law is not used (the weld is named `<hook>__<catch>`)."""
+    pairs = sorted({(m.hook_part, m.catch_part) for m in assembly.mates})
+    return tuple(WeldSpec(f"{a}__{b}", b, a) for a, b in pairs)
+
+
+@lru_cache(maxsize=1)
+def builtin_appliance() -> tuple[tuple[BodySpec, ...], tuple[WeldSpec, ...]]:
+    from unsnap.assembly.builtin import load_builtin
+
+    asm = load_builtin()
+    return appliance_bodies(asm), appliance_welds(asm)
