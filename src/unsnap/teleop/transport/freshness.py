@@ -1,0 +1,97 @@
+"""The staleness gate on the controller side: is the newest hand command fresh enough to
+drive the robot this tick, and if not, why. It logs each loss and each recovery.
+
+Pure logic on values and times, no I/O: `RemoteOperator` feeds it what arrived and when.
+"""
+
+from __future__ import annotations
+
+import enum
+from dataclasses import dataclass, field
+
+from unsnap.teleop.transport.channels import Received
+from unsnap.teleop.transport.config import FreshnessConfig
+from unsnap.teleop.view import HandCommand, OperatorView
+
+
+class HoldReason(enum.Enum):
+    NO_OPERATOR = "no hand command received yet"
+    LOST = "hand-command stream lost"
+    LAGGING = "hand commands answer views that are too old"
+    OTHER_ARM = "hand commands are for another arm"
+
+
+@dataclass(frozen=True)
+class LinkEvent:
+    """A change of the stream's state at session time `t` [s]: `connected` (the first fresh
+    command), `lost` (with the reason and the age [s] of the newest command then) or
+    `resumed`."""
+
+    t: float
+    kind: str
+    reason: str = ""
+    age: float = 0.0
+
+
+@dataclass
+class CommandGate:
+    """`judge(view, latest, now)` -> (command to use, None) or (hold command, reason).
+
+    A hold keeps the grip of the last fresh command for that arm: a lost stream never opens
+    a gripper that holds a part. The operator's own holds (target None) pass through as
+    they are: the operator knows its hand is lost.
+    """
+
+    config: FreshnessConfig = field(default_factory=FreshnessConfig)
+    events: list[LinkEvent] = field(default_factory=list)
+    reason: HoldReason | None = HoldReason.NO_OPERATOR
+    held_s: float = 0.0  # total session time spent holding for a stale stream [s]
+    _grip: dict[str, bool] = field(default_factory=dict)
+    _last_t: float | None = None
+    _ever_fresh: bool = False
+
+    @property
+    def holding(self) -> bool:
+        return self.reason is not None
+
+    def judge(
+        self, view: OperatorView, latest: Received[HandCommand] | None, now: float
+    ) -> tuple[HandCommand, HoldReason | None]:
+        """`now` [s] is the receiver's monotonic clock (the one `latest.arrived` is on)."""
+        reason: HoldReason | None
+        cmd: HandCommand | None = None
+        age = 0.0
+        if latest is None:
+            reason = HoldReason.NO_OPERATOR
+        else:
+            cmd = latest.value
+            age = now - latest.arrived
+            if age > self.config.max_age:
+                reason = HoldReason.LOST
+            elif view.t - cmd.t > self.config.max_lag:
+                reason = HoldReason.LAGGING
+            elif cmd.arm and cmd.arm != view.active_arm:
+                reason = HoldReason.OTHER_ARM
+            else:
+                reason = None
+        if self._last_t is not None and self.reason is not None:
+            self.held_s += max(0.0, view.t - self._last_t)
+        self._last_t = view.t
+        self._log(view.t, reason, age)
+        if reason is None and cmd is not None:
+            self._grip[view.active_arm] = cmd.grip_closed
+            return cmd, None
+        hold = HandCommand(
+            view.t, None, grip_closed=self._grip.get(view.active_arm, False), arm=view.active_arm
+        )
+        return hold, reason
+
+    def _log(self, t: float, reason: HoldReason | None, age: float) -> None:
+        prev, self.reason = self.reason, reason
+        if (prev is None) == (reason is None):
+            return
+        if reason is None:
+            self.events.append(LinkEvent(t, "resumed" if self._ever_fresh else "connected"))
+            self._ever_fresh = True
+        else:
+            self.events.append(LinkEvent(t, "lost", reason.value, age))

@@ -1,0 +1,35 @@
+"""Real-time pacing: a session driven by a person (or by a process that lives in wall-clock
+time) must not run its simulated clock ahead of the wall clock."""
+
+from __future__ import annotations
+
+import time
+from collections.abc import Callable
+
+
+class RealTimePacer:
+    """`wait(t)` sleeps until `t` [s] of session time have also passed on the monotonic clock
+    since the first call. It never sleeps when the session is behind; `lag` [s] says how far
+    behind the last call was (positive: slower than real time)."""
+
+    def __init__(
+        self,
+        *,
+        clock: Callable[[], float] = time.monotonic,
+        sleep: Callable[[float], None] = time.sleep,
+        slack: float = 0.001,
+    ):
+        self._clock = clock
+        self._sleep = sleep
+        self._slack = slack  # [s] sleeping less than this costs more than it paces
+        self._origin: float | None = None
+        self.lag = 0.0
+
+    def wait(self, t: float) -> None:
+        now = self._clock()
+        if self._origin is None:
+            self._origin = now - t
+        ahead = self._origin + t - now
+        self.lag = -ahead
+        if ahead > self._slack:
+            self._sleep(ahead)

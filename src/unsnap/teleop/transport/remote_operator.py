@@ -1,0 +1,130 @@
+"""The controller side of the two-machine link: `RemoteOperator` is an operator source
+(`act(view) -> HandCommand`) whose hand lives on another process or machine.
+
+Each `act` publishes the view (at the view rate), paces session time to the wall clock, and
+returns the newest hand command if it is fresh, else a hold (`T_world_target` None, grip kept)
+so the robot stands still; when fresh commands come back it follows them again. Every loss
+and recovery is logged in `events` with the session time.
+"""
+
+from __future__ import annotations
+
+import time
+from collections import deque
+from collections.abc import Callable
+from typing import Any
+
+import numpy as np
+
+from unsnap.teleop.transport.bus import Bus
+from unsnap.teleop.transport.channels import Inbox, Received
+from unsnap.teleop.transport.config import TOPIC_HAND, FreshnessConfig, topic_key
+from unsnap.teleop.transport.feed import ControllerFeed
+from unsnap.teleop.transport.freshness import CommandGate, HoldReason, LinkEvent
+from unsnap.teleop.transport.messages import HAND_COMMAND
+from unsnap.teleop.transport.pacing import RealTimePacer
+from unsnap.teleop.view import HandCommand, OperatorView
+
+
+class RemoteOperator:
+    """An operator source whose commands arrive over `bus`.
+
+    bus: a `ZenohBus` (or `MemoryBus` in one process).
+    namespace: the topics' key prefix; both sides must use the same.
+    freshness: when the stream counts as stale (see `FreshnessConfig`).
+    view_rate [Hz]: views published per second of session time.
+    realtime: pace session time to the wall clock (a remote operator lives in real time);
+        off only for tests that drive the clock themselves.
+    """
+
+    def __init__(
+        self,
+        bus: Bus,
+        *,
+        namespace: str = "unsnap/cell0",
+        freshness: FreshnessConfig | None = None,
+        view_rate: float = 50.0,
+        realtime: bool = True,
+        clock: Callable[[], float] = time.monotonic,
+    ):
+        self._clock = clock
+        self.feed = ControllerFeed(bus, namespace, view_rate=view_rate, clock=clock)
+        self.commands: Inbox[HandCommand] = Inbox(
+            bus, topic_key(namespace, TOPIC_HAND), HAND_COMMAND, clock=clock
+        )
+        self.gate = CommandGate(freshness or FreshnessConfig())
+        self.pacer = RealTimePacer(clock=clock) if realtime else None
+        self.round_trips: deque[float] = deque(maxlen=2000)  # [s]
+        self._seen: Received[HandCommand] | None = None
+        self.last_view: OperatorView | None = None
+
+    def act(self, view: OperatorView) -> HandCommand:
+        if self.pacer is not None:
+            self.pacer.wait(view.t)
+        self.last_view = view
+        self.feed.publish_view(view)
+        latest = self.commands.latest()
+        self._note_round_trip(latest)
+        cmd, _ = self.gate.judge(view, latest, self._clock())
+        return cmd
+
+    def _note_round_trip(self, latest: Received[HandCommand] | None) -> None:
+        if latest is None or latest is self._seen:
+            return
+        self._seen = latest
+        sent = self.feed.views.sent_at(latest.envelope.reply_to)
+        if sent is not None:
+            self.round_trips.append(latest.arrived - sent)
+
+    def wait_for_operator(self, view: OperatorView, timeout: float) -> bool:
+        """Publish `view` until a fresh command arrives or `timeout` [s] passes; True if one
+        came. Call it before starting a session so that it does not start while nobody is
+        connected."""
+        deadline = time.monotonic() + timeout
+        while time.monotonic() < deadline:
+            self.feed.publish_view(view, force=True)
+            got = self.commands.wait_newer(None, min(self.feed.view_period, 0.05))
+            if got is not None and self._clock() - got.arrived <= self.gate.config.max_age:
+                return True
+        return False
+
+    @property
+    def holding(self) -> bool:
+        """True while the last `act` returned a hold for a stale, lost or absent stream."""
+        return self.gate.holding
+
+    @property
+    def hold_reason(self) -> HoldReason | None:
+        return self.gate.reason
+
+    @property
+    def events(self) -> list[LinkEvent]:
+        return self.gate.events
+
+    def report(self) -> dict[str, Any]:
+        """Counts and timings of the link so far (JSON-safe)."""
+        rtt = np.asarray(self.round_trips) * 1000.0
+        stats = (
+            {
+                "n": int(rtt.size),
+                "median_ms": float(np.median(rtt)),
+                "p95_ms": float(np.percentile(rtt, 95)),
+                "max_ms": float(rtt.max()),
+            }
+            if rtt.size
+            else {"n": 0}
+        )
+        return {
+            "views_sent": self.feed.views.seq + 1,
+            "commands_received": self.commands.count,
+            "commands_rejected": self.commands.rejected,
+            "last_rejection": self.commands.last_error,
+            "held_for_stale_s": self.gate.held_s,
+            "holding": self.holding,
+            "hold_reason": None if self.gate.reason is None else self.gate.reason.value,
+            "events": [
+                {"t": e.t, "kind": e.kind, "reason": e.reason, "age_s": e.age} for e in self.events
+            ],
+            "round_trip": stats,
+            "pacing_lag_s": 0.0 if self.pacer is None else self.pacer.lag,
+        }
