@@ -44,8 +44,9 @@ def test_at_least_six_snap_fits_of_two_kinds(asm) -> None:
 
 def test_housing_and_cover_dimensions(asm) -> None:
     lo, hi = asm.part("housing").mesh_world().bounds
-    np.testing.assert_allclose(hi - lo, [0.8, 0.3, 0.55], atol=1e-9)
-    np.testing.assert_allclose(lo, [-0.4, -0.15, 0.0], atol=1e-9)  # on the table, centred
+    # 0.8 m wide plus a 40 mm carrying tab on each side
+    np.testing.assert_allclose(hi - lo, [0.88, 0.3, 0.55], atol=1e-9)
+    np.testing.assert_allclose(lo, [-0.44, -0.15, 0.0], atol=1e-9)  # on the table, centred
     clo, chi = asm.part("front_cover").mesh_world().bounds
     assert chi[1] < 0.0 and clo[1] < -0.15  # on the front (-y) face
     assert clo[2] >= 0.0 and chi[2] > 0.55  # wraps over the roof
@@ -96,3 +97,11 @@ def test_export_writes_meshes_and_a_loadable_file(asm, tmp_path: Path) -> None:
     for name, part in asm.parts.items():
         assert again.part(name).mesh.volume == pytest.approx(part.mesh.volume, rel=1e-6)
         np.testing.assert_allclose(again.part(name).T_world_part, part.T_world_part)
+
+
+def test_housing_has_a_pinchable_carrying_tab_on_each_side(asm) -> None:
+    housing = asm.part("housing").mesh_world()
+    # 3 mm thick at y = -0.05, standing 40 mm out of each side wall around z = 0.42
+    for x in (-0.42, 0.42):
+        assert housing.contains([[x, -0.05, 0.42]]).all()
+        assert not housing.contains([[x, -0.05 + 0.003, 0.42], [x, -0.05 - 0.003, 0.42]]).any()

@@ -28,6 +28,11 @@ _HOUSING_DEFAULTS: dict[str, Any] = {
     "fan_radius": 0.19,
     "handle_size_yz": [0.12, 0.035],
     "handle_center_yz": [0.06, 0.45],
+    # Carrying tabs: a bent sheet-metal tab on each side wall, near the front, that a
+    # parallel gripper can pinch (the fixation arm's grasp): thickness along y, how far it
+    # stands out of the wall along x, its height along z, and its centre (y, z).
+    "tab_size": [0.003, 0.04, 0.06],
+    "tab_center_yz": [-0.05, 0.42],
 }
 
 _COVER_DEFAULTS: dict[str, Any] = {
@@ -122,6 +127,13 @@ def condenser_housing(params: Mapping[str, Any], ctx: GeneratorContext) -> trime
                 [x0 + 2 * wall, hcy + hy / 2, hcz + hz / 2],
             )
         )
+    tt, tw, th = (_pos("tab_size", v) for v in _vec("tab_size", p["tab_size"], 3))
+    ty, tz = _vec("tab_center_yz", p["tab_center_yz"], 2)
+    tabs = [
+        _aabb([sx * W / 2 if sx > 0 else -W / 2 - tw, ty - tt / 2, tz - th / 2],
+              [W / 2 + tw if sx > 0 else -W / 2 + wall, ty + tt / 2, tz + th / 2])
+        for sx in (-1.0, 1.0)
+    ]
     for mate, T_this_hook in ctx.catches:
         window = catch_window(mate, gap=0.0005)
         window.apply_transform(T_this_hook)
@@ -129,6 +141,7 @@ def condenser_housing(params: Mapping[str, Any], ctx: GeneratorContext) -> trime
     shell = trimesh.boolean.difference(
         [shell, trimesh.boolean.union(cutters, engine="manifold")], engine="manifold"
     )
+    shell = trimesh.boolean.union([shell, *tabs], engine="manifold")
     return _clean(shell, "condenser housing")
 
 

@@ -1,0 +1,650 @@
+"""The fix-and-disassemble session: the one place that knows the whole chain (DESIGN §1).
+
+Per control tick: read both arms, compensate and rotate the wrist wrenches, show the
+operator the scene (`OperatorView`) and take the hand command, run the phase logic
+(approach -> snap to a grasp candidate -> align and grasp -> lock / pull), tick each arm's
+controller, send the joint commands, advance the simulation and run the monitors (slip,
+mount overload, range of motion, snap-fit damage, timeout, e-stop). Every piece it calls
+lives in its own module; this file only sequences them.
+"""
+
+from __future__ import annotations
+
+import enum
+import math
+import time
+from collections.abc import Callable
+from dataclasses import dataclass, field, replace
+from pathlib import Path
+from typing import Any, Protocol
+
+import numpy as np
+
+from unsnap.affordance.selection import GraspSelector
+from unsnap.control.arm_controller import ArmCommand, ArmController, ArmControllerConfig
+from unsnap.control.kinematics import ArmKinematics, T_world_base_from_mount
+from unsnap.control.modes import ArmMode
+from unsnap.control.wrench_guard import GuardAction
+from unsnap.errors import ConfigError
+from unsnap.geometry.se3 import (
+    F64,
+    matrix_to_quat,
+    pose_deviation,
+    quat_angle,
+    transform_inverse,
+)
+from unsnap.robots.base import ArmState
+from unsnap.robots.ft import ToolLoadCompensation
+from unsnap.robots.hande_geometry import HANDE
+from unsnap.robots.sim.sim import SimCell
+from unsnap.teleop.mapping import Clutch
+from unsnap.teleop.phases import Failure, Phase, PhaseLog
+from unsnap.teleop.recorder import EpisodeRecorder
+from unsnap.teleop.session_config import SessionConfig
+from unsnap.teleop.view import Arrow, Candidate, HandCommand, OperatorView
+
+T_FLANGE_TCP = HANDE.T_flange_tcp()
+T_TCP_FLANGE = transform_inverse(T_FLANGE_TCP)
+
+
+class OperatorSource(Protocol):
+    def act(self, view: OperatorView) -> HandCommand: ...
+
+
+@dataclass(frozen=True)
+class PartAffordance:
+    """What the system knows and shows about one part, in the part's own frame.
+
+    body: the part's body in the simulator; T_part_gripper: (n, 4, 4) grasp candidates
+    (gripper flange poses) best first; quality: (n,); arrows: disassembly arrows in the part
+    frame; peak_force: the affordance's expected peak pull force [N] (nan if unknown).
+    """
+
+    body: str
+    T_part_gripper: F64
+    quality: F64
+    arrows: tuple[Arrow, ...] = ()
+    peak_force: float = math.nan
+
+
+@dataclass(frozen=True)
+class HookTruth:
+    """Ground truth of the snap-fits from the simulator (names -> state, force [N])."""
+
+    states: dict[str, str]
+    forces: dict[str, float]
+
+
+class _GraspStage(enum.Enum):
+    PREGRASP = "pregrasp"
+    INSERT = "insert"
+    CLOSE = "close"
+    SETTLE = "settle"
+
+
+@dataclass
+class _Grasp:
+    arm: str
+    part: str
+    T_world_tcp: F64
+    stage: _GraspStage = _GraspStage.PREGRASP
+    t_stage: float = 0.0
+    T_tcp_part: F64 | None = None  # reference for the slip monitor, taken after settling
+
+
+@dataclass
+class SessionResult:
+    """The outcome and the numbers of one session."""
+
+    method: str
+    seed: int | None
+    success: bool
+    failure: Failure | None
+    phase_log: PhaseLog
+    duration: float  # [s] session time at the end
+    disassembly_time: float  # [s] from start to part released (nan if never)
+    peak_mount_force: dict[str, float]  # [N] per arm, physical load on the mount
+    peak_mount_torque: dict[str, float]  # [N m]
+    peak_hook_force: float  # [N] largest single snap-fit force (nan without hook truth)
+    deviation_t: F64  # (k,) [s]
+    deviation: F64  # (k,) ||p - p0|| + 2 acos|q.q0| of the fixation part [m + rad]
+    wall_time: float  # [s]
+    episode: Path | None = None
+    notes: list[str] = field(default_factory=list)
+
+    def summary(self) -> dict[str, Any]:
+        return {
+            "method": self.method,
+            "seed": self.seed,
+            "success": self.success,
+            "failure": None if self.failure is None else self.failure.name.lower(),
+            "failure_reason": None if self.failure is None else self.failure.value,
+            "duration_s": self.duration,
+            "disassembly_time_s": self.disassembly_time,
+            "peak_mount_force_N": self.peak_mount_force,
+            "peak_mount_torque_Nm": self.peak_mount_torque,
+            "peak_hook_force_N": self.peak_hook_force,
+            "max_deviation": float(self.deviation.max()) if self.deviation.size else 0.0,
+            "final_deviation": float(self.deviation[-1]) if self.deviation.size else 0.0,
+            "transitions": [
+                {"t": tr.t, "from": tr.src.value, "to": tr.dst.value, "note": tr.note}
+                for tr in self.phase_log.transitions
+            ],
+        }
+
+
+class Session:
+    """One fix-and-disassemble run on a `SimCell`, driven by an operator source."""
+
+    def __init__(
+        self,
+        cell: SimCell,
+        operator: OperatorSource,
+        affordances: dict[str, PartAffordance],
+        config: SessionConfig | None = None,
+        *,
+        controller: ArmControllerConfig | None = None,
+        hook_truth: Callable[[], HookTruth] | None = None,
+        recorder: EpisodeRecorder | None = None,
+        seed: int | None = None,
+        on_tick: Callable[[Session], None] | None = None,
+    ):
+        self.cell = cell
+        self.operator = operator
+        self.config = cfg = config or SessionConfig()
+        self.seed = seed
+        self.hook_truth = hook_truth
+        self.recorder = recorder
+        self.on_tick = on_tick
+        for role, part in (("fixation_part", cfg.fixation_part), ("target_part", cfg.target_part)):
+            if part not in affordances:
+                raise ConfigError(
+                    f"no affordance for part {part!r}; have {sorted(affordances)}", field=role
+                )
+        self.affordances = affordances
+        arm_names = [m.name for m in cell.config.arms]
+        used = [cfg.fixation_arm, cfg.disassembly_arm] if cfg.dual_arm else [cfg.disassembly_arm]
+        for a in used:
+            if a not in arm_names:
+                raise ConfigError(f"unknown arm {a!r}; the cell has {arm_names}", field="arms")
+        self.arm_names = arm_names
+        self.steps_per_tick = max(1, round(cfg.control_period / cell.timestep))
+        dt = self.steps_per_tick * cell.timestep
+
+        base = controller or ArmControllerConfig()
+        self.controllers: dict[str, ArmController] = {}
+        self._meas_kin: dict[str, ArmKinematics] = {}
+        self.compensation: dict[str, ToolLoadCompensation] = {}
+        for mount in cell.config.arms:
+            T_base = T_world_base_from_mount(mount.base_pos, mount.base_yaw)
+            ccfg = base
+            if mount.name == cfg.disassembly_arm and not cfg.hybrid:
+                # The paper's position-control baseline: the mount wrench is only watched.
+                wrench = replace(base.safety.wrench, action=GuardAction.MONITOR)
+                ccfg = replace(base, safety=replace(base.safety, wrench=wrench))
+            self.controllers[mount.name] = ArmController(
+                ArmKinematics(T_base), ccfg, dt=dt, name=mount.name
+            )
+            self._meas_kin[mount.name] = ArmKinematics(T_base)
+            self.compensation[mount.name] = ToolLoadCompensation(
+                HANDE.total_mass, HANDE.center_of_mass.copy()
+            )
+
+        self.log = PhaseLog(Phase.FIXATION_APPROACH if cfg.dual_arm else Phase.DISASSEMBLY_APPROACH)
+        self.active_arm = cfg.fixation_arm if cfg.dual_arm else cfg.disassembly_arm
+        self.t0 = cell.t
+        self._estop = False
+        self._grasp: _Grasp | None = None
+        self._held: dict[str, _Grasp] = {}
+        self._selector: GraspSelector | None = None
+        self._selector_part = ""
+        self._in_reach_since: float | None = None
+        self._in_reach_index: int | None = None
+        self._attempts = 0
+        self._clutch = Clutch()
+        self._released_at: float | None = None
+        self._last_cmd: dict[str, ArmCommand] = {}
+        self._hold_T: dict[str, F64] = {}
+        self._p_seat = self._relative_pose(cfg.target_part)
+        p0, q0 = cell.body_pose(cfg.fixation_part)
+        self._p0, self._q0 = p0, q0
+        self._dev_t: list[float] = []
+        self._dev: list[float] = []
+        self.peak_force = dict.fromkeys(arm_names, 0.0)
+        self.peak_torque = dict.fromkeys(arm_names, 0.0)
+        self.peak_hook = math.nan if hook_truth is None else 0.0
+        self.last_hand: HandCommand | None = None
+        self.last_view: OperatorView | None = None
+        self.notes: list[str] = []
+        self._T_part0 = {p: cell.T_world_body(a.body) for p, a in affordances.items()}
+        for name in arm_names:
+            st = cell.arms[name].read_state()
+            self.controllers[name].reset(st)
+            self._hold_T[name] = self.controllers[name].T_world_cmd.copy()
+        self._settled_tare_pending: set[str] = set()
+
+    # ------------------------------------------------------------------ helpers
+
+    @property
+    def t(self) -> float:
+        return self.cell.t - self.t0
+
+    @property
+    def phase(self) -> Phase:
+        return self.log.phase
+
+    def estop(self) -> None:
+        """Operator e-stop: every arm holds, the session ends as failed (reason ESTOP)."""
+        self._estop = True
+
+    def _relative_pose(self, part: str) -> F64:
+        """The target part's pose in the fixation part's frame (its seat), ground truth."""
+        body = self.affordances[part].body if part in self.affordances else part
+        fix = self.affordances[self.config.fixation_part].body
+        return transform_inverse(self.cell.T_world_body(fix)) @ self.cell.T_world_body(body)
+
+    def _candidates_world(self, part: str) -> F64:
+        """(n, 4, 4) gripper (flange) candidates where the system believes the part is: its
+        pose at the start of the session (there is no object tracking)."""
+        a = self.affordances[part]
+        return np.einsum("ij,njk->nik", self._T_part0[part], a.T_part_gripper)
+
+    def _arrows_world(self, part: str) -> tuple[Arrow, ...]:
+        T = self._T_part0[part]
+        R, p = T[:3, :3], T[:3, 3]
+        return tuple(
+            Arrow(R @ a.start + p, R @ a.direction, a.length) for a in self.affordances[part].arrows
+        )
+
+    def _part_for(self, arm: str) -> str:
+        c = self.config
+        return c.fixation_part if (c.dual_arm and arm == c.fixation_arm) else c.target_part
+
+    def _tcp(self, arm: str) -> F64:
+        """Measured TCP pose from the controller's own kinematics of the measured joints."""
+        kin = self._meas_kin[arm]
+        return kin.T_world_tcp()
+
+    # ------------------------------------------------------------------ the view
+
+    def view(self) -> OperatorView:
+        c = self.config
+        tcp = {name: self._tcp(name) for name in self.arm_names}
+        cands: tuple[Candidate, ...] = ()
+        arrows: tuple[Arrow, ...] = ()
+        part = self._part_for(self.active_arm)
+        Tk = self._candidates_world(part)
+        q = self.affordances[part].quality
+        # Without the affordance the operator still sees the part; the operator model uses
+        # the feasible grasps only through much larger aiming errors (teleop/operator.py).
+        cands = tuple(Candidate(Tk[i] @ T_FLANGE_TCP, float(q[i])) for i in range(len(Tk)))
+        if c.affordance and self.phase in (Phase.PULL, Phase.DISASSEMBLY_GRASP, Phase.RELEASED):
+            arrows = self._arrows_world(c.target_part)
+        return OperatorView(
+            t=self.t,
+            phase=self.phase,
+            active_arm=self.active_arm,
+            T_world_tcp=tcp,
+            candidates=cands,
+            arrows=arrows,
+            affordance_shown=c.affordance,
+            part_released=self._released_at is not None,
+        )
+
+    # ------------------------------------------------------------------ phase logic
+
+    def _start_grasp(self, arm: str, T_world_tcp: F64, how: str) -> None:
+        part = self._part_for(arm)
+        self._grasp = _Grasp(arm, part, T_world_tcp.copy(), t_stage=self.t)
+        self._attempts += 1
+        dst = (
+            Phase.FIXATION_GRASP
+            if self.phase is Phase.FIXATION_APPROACH
+            else Phase.DISASSEMBLY_GRASP
+        )
+        self.log.go(self.t, dst, f"{arm} -> {part} ({how})")
+        if how == "hand":  # no alignment: close where the hand is
+            self._grasp.stage = _GraspStage.CLOSE
+            self.cell.grippers[arm].move(0.0, self.config.grip_speed, self.config.grip_force)
+
+    def _approach(self, hand: HandCommand, T_target: F64 | None) -> None:
+        c = self.config
+        arm = self.active_arm
+        if c.affordance:
+            part = self._part_for(arm)
+            if self._selector is None or self._selector_part != part:
+                self._selector = GraspSelector(
+                    self._candidates_world(part),
+                    tcp_offset=HANDE.tcp_offset,
+                    quality=self.affordances[part].quality,
+                    config=c.selection,
+                )
+                self._selector_part = part
+                self._in_reach_since = None
+            sel = self._selector.update(T_target @ T_TCP_FLANGE) if T_target is not None else None
+            if sel is None:
+                self._in_reach_since, self._in_reach_index = None, None
+                return
+            if self._in_reach_index != sel.index:
+                self._in_reach_since, self._in_reach_index = self.t, sel.index
+            if self.t - (self._in_reach_since or self.t) >= c.snap_dwell:
+                self._start_grasp(arm, sel.T_world_gripper @ T_FLANGE_TCP, f"candidate {sel.index}")
+        elif hand.grip_closed and T_target is not None:
+            self._start_grasp(arm, self.controllers[arm].T_world_cmd, "hand")
+
+    def _grasp_target(self) -> F64:
+        g = self._grasp
+        assert g is not None
+        c = self.config
+        T = g.T_world_tcp
+        if g.stage is _GraspStage.PREGRASP:
+            T_pre = T.copy()
+            T_pre[:3, 3] -= c.pregrasp_distance * T[:3, 2]
+            return T_pre
+        return T
+
+    def _advance_grasp(self) -> None:
+        g = self._grasp
+        assert g is not None
+        c = self.config
+        now = self.t
+        meas = self._tcp(g.arm)
+        gripper = self.cell.grippers[g.arm]
+        target = self._grasp_target()
+        ep = float(np.linalg.norm(meas[:3, 3] - target[:3, 3]))
+        er = quat_angle(matrix_to_quat(meas[:3, :3]), matrix_to_quat(target[:3, :3]))
+        if g.stage in (_GraspStage.PREGRASP, _GraspStage.INSERT):
+            tol_p, tol_r = c.align_tolerance
+            if g.stage is _GraspStage.PREGRASP:
+                tol_p, tol_r = 4 * tol_p, 2 * tol_r
+            if ep < tol_p and er < tol_r:
+                if g.stage is _GraspStage.PREGRASP:
+                    g.stage, g.t_stage = _GraspStage.INSERT, now
+                else:
+                    g.stage, g.t_stage = _GraspStage.CLOSE, now
+                    gripper.move(0.0, c.grip_speed, c.grip_force)
+            elif now - g.t_stage > c.align_timeout:
+                self._grasp_failed(
+                    f"could not align ({ep * 1000:.1f} mm, {math.degrees(er):.1f} deg)"
+                )
+        elif g.stage is _GraspStage.CLOSE:
+            st = gripper.read_state()
+            if not st.moving and now - g.t_stage > 0.1:
+                if st.object_detected and st.width > 0.0005:
+                    g.stage, g.t_stage = _GraspStage.SETTLE, now
+                else:
+                    self._grasp_failed("closed on nothing")
+            elif now - g.t_stage > 2.0:
+                self._grasp_failed("gripper did not stop")
+        elif g.stage is _GraspStage.SETTLE and now - g.t_stage >= c.monitors.settle_time:
+            body = self.affordances[g.part].body
+            g.T_tcp_part = transform_inverse(
+                self.cell.T_world_site(f"{g.arm}/tcp")
+            ) @ self.cell.T_world_body(body)
+            self._held[g.arm] = g
+            self._grasp = None
+            if self.phase is Phase.FIXATION_GRASP:
+                self.controllers[g.arm].set_mode(ArmMode.LOCKED)
+                self.log.go(now, Phase.FIXATION_LOCKED, f"{g.arm} locked on {g.part}")
+                self.active_arm = c.disassembly_arm
+                self._selector = None
+                self._attempts = 0
+                self.log.go(now, Phase.DISASSEMBLY_APPROACH)
+            else:
+                # Tare with the part in the hand: from now on the wrench is the pull alone.
+                self._tare(g.arm)
+                self.controllers[g.arm].set_mode(ArmMode.HYBRID if c.hybrid else ArmMode.POSITION)
+                self._clutch.release()
+                self.log.go(now, Phase.PULL, "hybrid" if c.hybrid else "position")
+
+    def _grasp_failed(self, why: str) -> None:
+        g = self._grasp
+        assert g is not None
+        self.cell.grippers[g.arm].open()
+        self._grasp = None
+        self.notes.append(
+            f"t={self.t:.2f}s grasp attempt {self._attempts} on {g.part} failed: {why}"
+        )
+        if self._attempts >= self.config.grasp_attempts:
+            self.log.fail(
+                self.t,
+                Failure.TIMEOUT,
+                f"no grasp on {g.part} after {self._attempts} attempts ({why})",
+            )
+            return
+        back = (
+            Phase.FIXATION_APPROACH
+            if self.phase is Phase.FIXATION_GRASP
+            else Phase.DISASSEMBLY_APPROACH
+        )
+        self.log.go(self.t, back, f"retry: {why}")
+        self._in_reach_since = self._in_reach_index = None
+        if self._selector is not None:
+            self._selector.reset()
+
+    def _tare(self, arm: str) -> None:
+        st = self.cell.arms[arm].read_state()
+        self._meas_kin[arm].update(st.q)
+        self.compensation[arm].tare(st.wrench_mount, self._meas_kin[arm].T_world_ft()[:3, :3])
+
+    def _check_release(self) -> None:
+        c = self.config
+        rel = self._relative_pose(c.target_part)
+        moved = float(np.linalg.norm(rel[:3, 3] - self._p_seat[:3, 3]))
+        hooks_free = True
+        if self.hook_truth is not None:
+            states = self.hook_truth().states
+            hooks_free = all(s != "engaged" for s in states.values())
+        if self._released_at is None and moved > c.release_distance and hooks_free:
+            self._released_at = self.t
+            self.log.go(self.t, Phase.RELEASED, f"{c.target_part} off by {moved * 1000:.0f} mm")
+        if self._released_at is not None and self.t - self._released_at >= c.done_after_release:
+            self.log.go(self.t, Phase.DONE)
+
+    # ------------------------------------------------------------------ monitors
+
+    def _monitor(self, commands: dict[str, ArmCommand]) -> None:
+        c = self.config
+        m = c.monitors
+        now = self.t
+        if self._estop:
+            self.log.fail(now, Failure.ESTOP)
+            return
+        for name in self.arm_names:
+            arm = self.cell.arms[name]
+            R = self.cell.T_world_site(arm.ft_site)[:3, :3]
+            load = arm.exact_mount_wrench() - self.compensation[name].weight_wrench(R)
+            f = float(np.linalg.norm(load[:3]))
+            tq = float(np.linalg.norm(load[3:]))
+            self.peak_force[name] = max(self.peak_force[name], f)
+            self.peak_torque[name] = max(self.peak_torque[name], tq)
+            if f > m.mount_force_limit or tq > m.mount_torque_limit:
+                self.log.fail(
+                    now, Failure.MOUNT_OVERLOAD, f"{name}: {f:.0f} N, {tq:.1f} N m at the mount"
+                )
+                return
+            if commands[name].status.range_of_motion_exceeded:
+                self.log.fail(
+                    now, Failure.RANGE_OF_MOTION, f"{name} at a joint limit or singularity"
+                )
+                return
+        for name, g in self._held.items():
+            if g.T_tcp_part is None:
+                continue
+            body = self.affordances[g.part].body
+            T_now = transform_inverse(
+                self.cell.T_world_site(f"{name}/tcp")
+            ) @ self.cell.T_world_body(body)
+            d = float(np.linalg.norm(T_now[:3, 3] - g.T_tcp_part[:3, 3]))
+            a = quat_angle(matrix_to_quat(T_now[:3, :3]), matrix_to_quat(g.T_tcp_part[:3, :3]))
+            if d > m.slip_distance or a > m.slip_angle:
+                self.log.fail(
+                    now,
+                    Failure.SLIPPED,
+                    f"{g.part} moved {d * 1000:.0f} mm / {math.degrees(a):.0f} deg in the {name} gripper",
+                )
+                return
+        if self.hook_truth is not None:
+            h = self.hook_truth()
+            if h.forces:
+                self.peak_hook = max(self.peak_hook, max(h.forces.values()))
+            damaged = [k for k, s in h.states.items() if s == "damaged"]
+            if damaged:
+                self.log.fail(now, Failure.SNAPFIT_DAMAGED, ", ".join(damaged))
+                return
+        if now > c.timeout:
+            self.log.fail(
+                now, Failure.TIMEOUT, f"after {c.timeout:.0f} s in phase {self.phase.value}"
+            )
+
+    # ------------------------------------------------------------------ the tick
+
+    def tick(self) -> None:
+        if self.phase.terminal:
+            return
+        c = self.config
+        now = self.t
+        states: dict[str, ArmState] = {}
+        wrenches: dict[str, F64] = {}
+        for name in self.arm_names:
+            st = self.cell.arms[name].read_state()
+            states[name] = st
+            kin = self._meas_kin[name]
+            kin.update(st.q)
+            wrenches[name] = self.compensation[name].external_wrench_world(
+                st.wrench_mount, kin.T_world_ft()[:3, :3]
+            )
+        view = self.view()
+        self.last_view = view
+        hand = self.operator.act(view)
+        self.last_hand = hand
+        T_hand = (
+            hand.T_world_target
+            if hand.valid and (not hand.arm or hand.arm == self.active_arm)
+            else None
+        )
+
+        # Phase logic -> the target of each arm.
+        targets: dict[str, tuple[F64 | None, float]] = {}
+        ph = self.phase
+        T_active: F64 | None = None
+        if T_hand is not None:
+            if not self._clutch.engaged:
+                self._clutch.engage(T_hand, self.controllers[self.active_arm].T_world_cmd)
+            T_active = self._clutch.map(T_hand)
+        if ph in (Phase.FIXATION_APPROACH, Phase.DISASSEMBLY_APPROACH):
+            self._approach(hand, T_active)
+        elif ph in (Phase.FIXATION_GRASP, Phase.DISASSEMBLY_GRASP) and self._grasp is not None:
+            self._advance_grasp()
+        elif ph in (Phase.PULL, Phase.RELEASED):
+            self._check_release()
+        if self.phase is not ph and self.phase in (Phase.DISASSEMBLY_APPROACH, Phase.PULL):
+            self._clutch.release()  # re-engage on the next hand pose for the new motion
+        for name in self.arm_names:
+            if self._grasp is not None and name == self._grasp.arm:
+                targets[name] = (self._grasp_target(), now)
+            elif name == self.active_arm and self.phase in (
+                Phase.FIXATION_APPROACH,
+                Phase.DISASSEMBLY_APPROACH,
+                Phase.PULL,
+                Phase.RELEASED,
+                Phase.DONE,
+            ):
+                targets[name] = (T_active, hand.t if T_active is not None else now)
+            elif name in self._held:
+                targets[name] = (self.controllers[name].T_world_cmd, now)
+            else:
+                targets[name] = (self._hold_T[name], now)
+
+        commands: dict[str, ArmCommand] = {}
+        for name in self.arm_names:
+            T, stamp = targets[name]
+            cmd = self.controllers[name].tick(
+                now, T, states[name], wrenches[name], target_time=stamp
+            )
+            self.cell.arms[name].send_joint_command(cmd.q)
+            commands[name] = cmd
+        self._last_cmd = commands
+        if self.recorder is not None and self.recorder.due(now):
+            self._record(now, states, wrenches, commands, hand)
+        self.cell.step(self.steps_per_tick)
+        self._monitor(commands)
+        if self.recorder is None or self.recorder.due(now):
+            p, q = self.cell.body_pose(self.affordances[c.fixation_part].body)
+            if not self._dev_t or now - self._dev_t[-1] >= c.record_period - 1e-9:
+                self._dev_t.append(now)
+                self._dev.append(pose_deviation(self._p0, self._q0, p, q))
+        if self.on_tick is not None:
+            self.on_tick(self)
+
+    def _record(
+        self,
+        now: float,
+        states: dict[str, ArmState],
+        wrenches: dict[str, F64],
+        commands: dict[str, ArmCommand],
+        hand: HandCommand,
+    ) -> None:
+        assert self.recorder is not None
+        s: dict[str, Any] = {}
+        for name in self.arm_names:
+            st, cmd = states[name], commands[name]
+            g = self.cell.grippers[name].read_state()
+            s[f"obs/{name}/q"] = st.q
+            s[f"obs/{name}/dq"] = st.dq
+            s[f"obs/{name}/wrench_world"] = wrenches[name]
+            s[f"obs/{name}/gripper_width"] = g.width
+            s[f"obs/{name}/T_world_tcp"] = self._tcp(name)
+            s[f"action/{name}/q_cmd"] = cmd.q
+            s[f"action/{name}/T_world_cmd"] = cmd.T_world_cmd
+            s[f"action/{name}/gripper_target"] = g.target_width
+        s["obs/hand/T_world_target"] = (
+            hand.T_world_target if hand.valid else np.full((4, 4), np.nan)
+        )
+        s["obs/hand/grip_closed"] = float(hand.grip_closed)
+        s["obs/phase"] = float(list(Phase).index(self.phase))
+        for part, a in self.affordances.items():
+            p, q = self.cell.body_pose(a.body)
+            s[f"truth/{part}/pose"] = np.concatenate([p, q])
+        self.recorder.record(now, s)
+
+    # ------------------------------------------------------------------ running
+
+    def run(self, *, max_ticks: int | None = None) -> SessionResult:
+        wall0 = time.perf_counter()
+        n = 0
+        while not self.phase.terminal and (max_ticks is None or n < max_ticks):
+            self.tick()
+            n += 1
+        return self.result(time.perf_counter() - wall0)
+
+    def result(self, wall_time: float = 0.0) -> SessionResult:
+        rel = self.log.time_of(Phase.RELEASED)
+        return SessionResult(
+            method=self.config.method,
+            seed=self.seed,
+            success=self.phase is Phase.DONE,
+            failure=self.log.failure,
+            phase_log=self.log,
+            duration=self.t,
+            disassembly_time=math.nan if rel is None else rel,
+            peak_mount_force=dict(self.peak_force),
+            peak_mount_torque=dict(self.peak_torque),
+            peak_hook_force=self.peak_hook,
+            deviation_t=np.array(self._dev_t),
+            deviation=np.array(self._dev),
+            wall_time=wall_time,
+            notes=list(self.notes),
+        )
+
+    def record_meta(self) -> dict[str, Any]:
+        c = self.config
+        return {
+            "method": c.method,
+            "seed": self.seed,
+            "control_period_s": self.steps_per_tick * self.cell.timestep,
+            "arms": self.arm_names,
+            "fixation_arm": c.fixation_arm if c.dual_arm else None,
+            "disassembly_arm": c.disassembly_arm,
+            "phases": [p.value for p in Phase],
+        }

@@ -1,0 +1,123 @@
+"""Configuration of a teleoperation session: which method (arms, affordance, controller),
+which parts, rates, limits and monitors."""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass, field
+
+from unsnap.affordance.selection import SelectionConfig
+from unsnap.errors import ConfigError, check_range
+
+
+@dataclass(frozen=True)
+class MonitorConfig:
+    """Thresholds of the failure monitors.
+
+    slip_distance [m] / slip_angle [rad]: motion of a grasped part relative to its gripper
+    that counts as slipping out. mount_force_limit [N] / mount_torque_limit [N m]: the
+    gripper mount's rating; a physical load above it breaks the mount. settle_time [s]:
+    the grasp settles this long before its reference pose is taken and the F/T is tared.
+    """
+
+    slip_distance: float = 0.015
+    slip_angle: float = math.radians(10.0)
+    mount_force_limit: float = 100.0
+    mount_torque_limit: float = 10.0
+    settle_time: float = 0.5
+
+    def __post_init__(self) -> None:
+        check_range(
+            self.slip_distance,
+            field="monitors.slip_distance",
+            low=0.0,
+            low_inclusive=False,
+            high=1.0,
+            unit="m",
+        )
+        check_range(
+            self.slip_angle,
+            field="monitors.slip_angle",
+            low=0.0,
+            low_inclusive=False,
+            high=math.pi,
+            unit="rad",
+        )
+        check_range(
+            self.mount_force_limit,
+            field="monitors.mount_force_limit",
+            low=0.0,
+            low_inclusive=False,
+            unit="N",
+        )
+        check_range(
+            self.mount_torque_limit,
+            field="monitors.mount_torque_limit",
+            low=0.0,
+            low_inclusive=False,
+            unit="N m",
+        )
+
+
+@dataclass(frozen=True)
+class SessionConfig:
+    """A session's method and parameters.
+
+    dual_arm: a fixation arm grasps and locks the housing first (else only the
+    disassembly arm works and the housing rests free on the table).
+    affordance: grasp candidates and arrows are shown and the gripper snaps to a candidate
+    in reach; without it the operator grasps where the hand is by closing it.
+    hybrid: the disassembly arm pulls under the admittance (HYBRID) controller; else
+    POSITION control with the mount wrench only monitored (the paper's baseline).
+    control_period [s]: controller rate (the physics steps at the cell's timestep).
+    timeout [s]: the session fails after this much session time.
+    """
+
+    dual_arm: bool = True
+    affordance: bool = True
+    hybrid: bool = True
+    fixation_arm: str = "left"
+    disassembly_arm: str = "right"
+    fixation_part: str = "housing"
+    target_part: str = "front_cover"
+    control_period: float = 0.002
+    timeout: float = 40.0
+    snap_dwell: float = 0.25  # [s] a candidate stays in reach this long before the snap
+    pregrasp_distance: float = 0.05  # [m] back along the approach before moving in
+    align_tolerance: tuple[float, float] = (0.003, math.radians(3.0))  # [m], [rad]
+    align_timeout: float = 4.0  # [s]
+    grip_force: float = 100.0  # [N]
+    grip_speed: float = 0.08  # [m/s]
+    grasp_attempts: int = 3
+    release_distance: float = 0.03  # [m] the part is off when this far from its seat
+    done_after_release: float = 1.0  # [s]
+    selection: SelectionConfig = field(default_factory=SelectionConfig)
+    monitors: MonitorConfig = field(default_factory=MonitorConfig)
+    record_period: float = 0.02  # [s]
+
+    def __post_init__(self) -> None:
+        check_range(self.control_period, field="control_period", low=1e-4, high=0.05, unit="s")
+        check_range(self.timeout, field="timeout", low=0.0, low_inclusive=False, unit="s")
+        check_range(
+            self.grip_force, field="grip_force", low=0.0, low_inclusive=False, high=500.0, unit="N"
+        )
+        if self.dual_arm and self.fixation_arm == self.disassembly_arm:
+            raise ConfigError("the two arms must differ", field="fixation_arm")
+
+    @property
+    def method(self) -> str:
+        """The paper's name for this combination, or a descriptive one."""
+        names = {
+            (False, True, False): "baseline",
+            (False, True, True): "comparison",
+            (True, True, True): "proposed",
+        }
+        key = (self.dual_arm, self.affordance, self.hybrid)
+        return names.get(
+            key,
+            "{}-{}-{}".format(
+                "dual" if self.dual_arm else "single",
+                "affordance" if self.affordance else "no_affordance",
+                "hybrid" if self.hybrid else "position",
+            ),
+        )
