@@ -48,7 +48,7 @@ def _photos() -> list[tuple[np.ndarray, float]]:
         bgr = cv2.imread(str(PHOTOS / name))
         if bgr is None:
             sys.exit(f"{PHOTOS / name} missing: apt-get install opencv-doc")
-        rgb = cv2.cvtColor(bgr, cv2.COLOR_BGR2RGB)
+        rgb = np.ascontiguousarray(cv2.cvtColor(bgr, cv2.COLOR_BGR2RGB), dtype=np.uint8)
         out.append((zoom_out(rgb, scale) if scale != 1 else rgb, 0.45 / scale))
     return out
 
@@ -200,9 +200,9 @@ def filter_lag() -> None:
         lag = v * t[-1] - out[-1]
         print(f"  position ramp {v:4.1f} m/s: lag {lag * 1e3:5.1f} mm = {lag / v * 1e3:5.1f} ms")
     for w in (0.5, 2.0):
-        f = OneEuroQuaternionFilter(rot)
+        fq = OneEuroQuaternionFilter(rot)
         for ti in t:
-            q = f(ti, quat_from_axis_angle([0, 0, 1], w * ti))
+            q = fq(ti, quat_from_axis_angle([0, 0, 1], w * ti))
         lag = quat_angle(q, quat_from_axis_angle([0, 0, 1], w * t[-1]))
         print(
             f"  rotation ramp {w:4.1f} rad/s: lag {math.degrees(lag):5.2f} deg = {lag / w * 1e3:5.1f} ms"

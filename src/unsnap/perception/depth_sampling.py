@@ -91,8 +91,7 @@ def sample_keypoint_depths(
     r = c.window_px // 2
     ui = np.rint(uv[:, 0])
     vi = np.rint(uv[:, 1])
-    with np.errstate(invalid="ignore"):
-        inside = (ui >= 0) & (ui < w) & (vi >= 0) & (vi < h)  # NaN compares False
+    inside = (ui >= 0) & (ui < w) & (vi >= 0) & (vi < h)  # NaN compares False (no warning)
     if use is not None:
         inside &= use
     offs = np.arange(-r, r + 1)
@@ -103,8 +102,7 @@ def sample_keypoint_depths(
         np.minimum(np.maximum(cols, 0), w - 1)[:, None, :],
     ]
     patch = patch.reshape(n, -1)
-    with np.errstate(invalid="ignore"):
-        ok = (patch >= c.min_depth_m) & (patch <= c.max_depth_m)  # NaN compares False
+    ok = (patch >= c.min_depth_m) & (patch <= c.max_depth_m)  # NaN compares False
     if r > 0:
         in_img = ((rows >= 0) & (rows < h))[:, :, None] & ((cols >= 0) & (cols < w))[:, None, :]
         ok &= in_img.reshape(n, -1)

@@ -60,24 +60,24 @@ AVERAGE_PALM_BONES_M = np.array([0.087, 0.088, 0.075, 0.045])
 """MediaPipe's average-hand lengths of `PALM_BONES` [m] (from its world landmarks on the
 opencv-doc hand photos), used when a detection carries no world landmarks."""
 
-_BONE_I = np.array([i for i, _ in PALM_BONES])
-_BONE_J = np.array([j for _, j in PALM_BONES])
-
 
 def palm_scale(points: F64, valid: NDArray[np.bool_], reference: F64 | None) -> float:
     """Median ratio of measured palm-bone lengths to the reference hand's (NaN if none)."""
-    use = valid[_BONE_I] & valid[_BONE_J]
-    if not use.any():
+    # Plain floats: four distances cost less than numpy's call overhead here.
+    P = points.tolist()
+    Q = reference.tolist() if reference is not None else None
+    ok = valid.tolist()
+    ratios = []
+    for k, (i, j) in enumerate(PALM_BONES):
+        if ok[i] and ok[j]:
+            ref = math.dist(Q[i], Q[j]) if Q is not None else float(AVERAGE_PALM_BONES_M[k])
+            if ref > 1e-4:
+                ratios.append(math.dist(P[i], P[j]) / ref)
+    if not ratios:
         return float("nan")
-    d = points[_BONE_I[use]] - points[_BONE_J[use]]
-    measured = np.sqrt(np.einsum("ij,ij->i", d, d))
-    if reference is None:
-        ref = AVERAGE_PALM_BONES_M[use]
-    else:
-        e = reference[_BONE_I[use]] - reference[_BONE_J[use]]
-        ref = np.sqrt(np.einsum("ij,ij->i", e, e))
-    ok = ref > 1e-4
-    return float(np.median(measured[ok] / ref[ok])) if ok.any() else float("nan")
+    ratios.sort()
+    m = len(ratios)
+    return 0.5 * (ratios[(m - 1) // 2] + ratios[m // 2])
 
 
 class LandmarkDetector(Protocol):
