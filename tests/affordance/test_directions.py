@@ -99,7 +99,9 @@ def test_quasi_static_pull_of_one_free_hook_matches_f_of_phi(phi_deg: float) -> 
     asm = one_mate(lateral="free")
     mech = SnapFitMechanics.from_mate(asm.mates[0])
     phi = phi_deg * DEG
-    res = quasi_static_pull(asm, "plate", np.array([0.0, -math.cos(phi), math.sin(phi)]))
+    res = quasi_static_pull(
+        asm, "plate", np.array([0.0, -math.cos(phi), math.sin(phi)]), gravity=None
+    )
     assert res.released and res.release_order[0][0] == "hook"
     assert res.peak_force == pytest.approx(mech.pull_force(phi, 1.0), rel=0.01)
 
@@ -109,7 +111,9 @@ def test_quasi_static_pull_of_one_guided_hook_matches_w_over_cos(phi_deg: float)
     asm = one_mate(lateral="guided")
     mech = SnapFitMechanics.from_mate(asm.mates[0])
     phi = phi_deg * DEG
-    res = quasi_static_pull(asm, "plate", np.array([0.0, -math.cos(phi), math.sin(phi)]))
+    res = quasi_static_pull(
+        asm, "plate", np.array([0.0, -math.cos(phi), math.sin(phi)]), gravity=None
+    )
     assert res.peak_force == pytest.approx(mech.straight_pull_force / math.cos(phi), rel=0.01)
 
 
@@ -117,10 +121,22 @@ def test_pulling_the_catch_part_is_the_mirror_image() -> None:
     asm = one_mate(lateral="free")
     mech = SnapFitMechanics.from_mate(asm.mates[0])
     phi = 40 * DEG
-    res = quasi_static_pull(asm, "block", np.array([0.0, math.cos(phi), -math.sin(phi)]))
+    res = quasi_static_pull(
+        asm, "block", np.array([0.0, math.cos(phi), -math.sin(phi)]), gravity=None
+    )
     assert res.peak_force == pytest.approx(mech.pull_force(phi, 1.0), rel=0.01)
-    rep = estimate_directions(asm, "block", modes={"hook": "free"})
+    rep = estimate_directions(asm, "block", modes={"hook": "free"}, gravity=None)
     assert rep.mates[0].direction_world[1] > 0 and rep.mates[0].direction_world[2] < 0
+
+
+def test_the_weight_adds_to_a_lifting_pull() -> None:
+    asm = one_mate(lateral="free")
+    mech = SnapFitMechanics.from_mate(asm.mates[0])
+    up = np.array([0.0, 0.0, 1.0])
+    weight = asm.part("plate").mass * 9.81
+    assert quasi_static_pull(asm, "plate", up).peak_force == pytest.approx(
+        mech.deflection_force + weight, rel=0.01
+    )
 
 
 def test_pushing_into_the_seat_never_releases() -> None:
@@ -132,10 +148,10 @@ def test_a_self_locking_hook_releases_only_sideways() -> None:
     asm = one_mate(lateral="free", return_angle_deg=75.0)
     mech = SnapFitMechanics.from_mate(asm.mates[0])
     assert mech.self_locking
-    assert not quasi_static_pull(asm, "plate", np.array([0.0, -1.0, 0.0])).released
-    side = quasi_static_pull(asm, "plate", np.array([0.0, 0.0, 1.0]))
+    assert not quasi_static_pull(asm, "plate", np.array([0.0, -1.0, 0.0]), gravity=None).released
+    side = quasi_static_pull(asm, "plate", np.array([0.0, 0.0, 1.0]), gravity=None)
     assert side.peak_force == pytest.approx(mech.deflection_force, rel=0.01)
-    rep = estimate_directions(asm)
+    rep = estimate_directions(asm, gravity=None)
     assert rep.mates[0].angle == pytest.approx(90 * DEG)
     assert rep.direction.tilt == pytest.approx(90 * DEG, abs=1 * DEG)
 

@@ -191,9 +191,21 @@ def test_contact_law_basics() -> None:
     half = mate_force_local(HOOK, 0.001, 0.0, guided=True, stiffness=k)  # cammed half-way
     assert half.deflection == pytest.approx(0.001)
     assert half.f_s == pytest.approx(-0.001 / HOOK.compliance * math.tan(HOOK.wedge_angle))
-    # friction is clipped to the Coulomb bound: a huge trial stays at mu N
-    stick = mate_force_local(HOOK, 0.001, 0.0, guided=True, stiffness=k, friction_trial=1e9)
-    assert abs(stick.friction) <= HOOK.mu * stick.normal + 1e-9
+    # stick-slip friction: a small slip sticks (spring), a large one is clipped to mu N
+    kf = 1e3
+    small = mate_force_local(
+        HOOK, 0.001, 0.0, guided=True, stiffness=k, friction_anchor=0.0, friction_stiffness=kf
+    )
+    assert small.friction == pytest.approx(-kf * small.tangential)
+    assert small.next_anchor(kf) == pytest.approx(0.0)
+    big = mate_force_local(
+        HOOK, 0.001, 0.0, guided=True, stiffness=k, friction_anchor=-1.0, friction_stiffness=1e5
+    )
+    sliding = mate_force_local(HOOK, 0.001, 0.0, guided=True, stiffness=k)
+    assert big.friction == pytest.approx(sliding.friction)
+    assert big.friction == pytest.approx(-HOOK.mu * big.normal)
+    assert big.f_s == pytest.approx(sliding.f_s)
+    assert big.next_anchor(1e5) > -1.0
     # the window's side play, then a stiff side stop
     assert (
         mate_force_local(HOOK, 0, 0, guided=True, stiffness=k, u_w=0.001, side_play=0.002).f_w

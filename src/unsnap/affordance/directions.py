@@ -8,8 +8,8 @@
 3. The part: pulls in candidate directions u, tilted from the mean separation axis toward
    the free mates' release directions, are solved quasi-statically with the same contact law
    the simulation uses (`unsnap.affordance.snapfit.mate_force_local`): the part translates
-   (no rotation: the grasp balances the moment) under a force F u that grows until every
-   mate has released; the largest F on the way is the direction's peak force. The direction
+   (the grasp holds its orientation) under its weight and a force F u that grows until
+   every mate has released; the largest F on the way is the direction's peak force. The direction
    with the least peak force whose path (release, then withdrawal) does not collide with the
    other parts wins (`PartDirection`).
 
@@ -38,6 +38,8 @@ F64 = NDArray[np.float64]
 Resolved = Literal["guided", "free"]
 Classification = Literal["horizontal", "diagonal"]
 
+GRAVITY = np.array([0.0, 0.0, -9.81])
+"""[m/s^2] in the world frame (z up)."""
 DIAGONAL_THRESHOLD = math.radians(10.0)
 """A pull tilted at least this much from the separation axis is drawn as two arrows."""
 LATERAL_PROBE_MARGIN = 0.0005
@@ -117,8 +119,9 @@ class PullResult:
 
     peak_force: the largest pull force on the way [N] (inf: never comes off).
     release_order: (mate, force [N]) in the order the mates released.
-    travel: (k, 3) the part's translations at the load steps [m].
+    travel: (k, 3) translations of the pull point at the load steps [m].
     mate_peaks: largest force magnitude each mate carried [N].
+    pull_point: (3,) where the pull was applied [m].
     """
 
     direction: F64
@@ -126,6 +129,7 @@ class PullResult:
     release_order: tuple[tuple[str, float], ...]
     travel: F64
     mate_peaks: dict[str, float]
+    pull_point: F64
 
     @property
     def released(self) -> bool:
@@ -138,7 +142,7 @@ class PartDirection:
 
     direction_world: (3,) unit pull direction; tilt: its angle from the mean separation
     axis [rad]; peak_force: the quasi-static peak pull force along it [N]; pull_point_world:
-    (3,) where to apply the pull so the part does not turn (mates' force-weighted centre).
+    (3,) where the pull is applied (`default_pull_point`).
     candidates: (direction (3,), peak force [N], blocked) for every direction evaluated.
     """
 
@@ -362,19 +366,32 @@ def _penalty_stiffness(terms: Sequence[_Term]) -> float:
 
 
 def _forces(
-    terms: Sequence[_Term], engaged: Sequence[bool], v: F64, k: float
+    terms: Sequence[_Term],
+    engaged: Sequence[bool],
+    v: F64,
+    k: float,
+    arms: Sequence[tuple[float, float, float]],
 ) -> tuple[F64, list[float], list[bool]]:
-    """Total mate force on the moving part (3,) [N] at translation v, each mate's force
-    magnitude, and which mates are past their undercut."""
-    fx = fy = fz = 0.0
-    vx, vy, vz = float(v[0]), float(v[1]), float(v[2])
+    """Generalized mate force on the moving part at the small motion v, each mate's force
+    magnitude, and which mates are past their undercut.
+
+    v: (3,) translation [m], or (6,) translation of the pull point and rotation vector
+    [rad] about it; arms: each mate's load point relative to the pull point [m]. Returns
+    (3,) force [N], or (6,) force and torque about the pull point [N, N m]."""
+    six = len(v) == 6
+    tx, ty, tz = float(v[0]), float(v[1]), float(v[2])
+    ox, oy, oz = (float(v[3]), float(v[4]), float(v[5])) if six else (0.0, 0.0, 0.0)
+    fx = fy = fz = mx = my = mz = 0.0
     mags = []
     past = []
-    for t, on in zip(terms, engaged, strict=True):
+    for t, on, (rx, ry, rz) in zip(terms, engaged, arms, strict=True):
         if not on:
             mags.append(0.0)
             past.append(True)
             continue
+        vx = tx + oy * rz - oz * ry
+        vy = ty + oz * rx - ox * rz
+        vz = tz + ox * ry - oy * rx
         (sx, sy, sz), (dx, dy, dz), (wx, wy, wz) = t.axes
         g = t.sign
         us = g * (sx * vx + sy * vy + sz * vz)
@@ -384,62 +401,85 @@ def _forces(
             t.mech, us, ud, guided=t.guided, stiffness=k, u_w=uw, side_play=WINDOW_SIDE_PLAY
         )
         a, b, c = g * lf.f_s, g * lf.f_d, g * lf.f_w
-        fx += a * sx + b * dx + c * wx
-        fy += a * sy + b * dy + c * wy
-        fz += a * sz + b * dz + c * wz
+        ax = a * sx + b * dx + c * wx
+        ay = a * sy + b * dy + c * wy
+        az = a * sz + b * dz + c * wz
+        fx, fy, fz = fx + ax, fy + ay, fz + az
+        mx += ry * az - rz * ay
+        my += rz * ax - rx * az
+        mz += rx * ay - ry * ax
         mags.append(math.hypot(lf.f_s, lf.f_d))
         past.append(lf.released)
-    return np.array([fx, fy, fz]), mags, past
+    out = np.array([fx, fy, fz, mx, my, mz]) if six else np.array([fx, fy, fz])
+    return out, mags, past
 
 
-def _jacobian(terms: Sequence[_Term], engaged: Sequence[bool], v: F64, k: float, f0: F64) -> F64:
-    """(3, 3) d(mate force)/dv by forward differences [N/m]."""
-    J = np.empty((3, 3))
+def _jacobian(
+    terms: Sequence[_Term],
+    engaged: Sequence[bool],
+    v: F64,
+    k: float,
+    arms: Sequence[tuple[float, float, float]],
+    f0: F64,
+) -> F64:
+    """(n, n) d(generalized mate force)/dv by forward differences."""
+    n = len(v)
+    J = np.empty((n, n))
     h = 1e-9
-    for j in range(3):
-        e = np.zeros(3)
+    for j in range(n):
+        e = np.zeros(n)
         e[j] = h
-        J[:, j] = (_forces(terms, engaged, v + e, k)[0] - f0) / h
+        J[:, j] = (_forces(terms, engaged, v + e, k, arms)[0] - f0) / h
     return J
 
 
 def _relax(
-    terms: Sequence[_Term], engaged: Sequence[bool], v0: F64, load: F64, k: float
+    terms: Sequence[_Term],
+    engaged: Sequence[bool],
+    v0: F64,
+    load: F64,
+    k: float,
+    arms: Sequence[tuple[float, float, float]],
+    length: float,
 ) -> tuple[F64, list[int], bool]:
     """Move the part from v0 under `load` until it is in equilibrium or a mate clears.
 
-    Pseudo-transient continuation: overdamped steps (kappa I - J) dv = r, with kappa
+    Pseudo-transient continuation: overdamped steps (kappa M - J) dv = r, with kappa
     shrinking as the residual r falls (then these are Newton steps) and each step capped at
-    a tenth of the smallest undercut, so the path follows the forces: below the limit load
-    it settles; past it the part snaps through until some mates clear their undercut.
+    a tenth of the smallest undercut (rotations measured at `length` [m] from the pull
+    point), so the path follows the forces: below the limit load it settles; past it the
+    part snaps through until some mates clear their undercut.
     Returns (v, mates that cleared, converged); neither cleared nor converged means the part
     runs away along a direction nothing resists."""
+    n = len(v0)
+    metric = np.ones(n) if n == 3 else np.array([1.0, 1.0, 1.0, length, length, length])
     kappa0 = 0.05 * min(1.0 / t.mech.compliance for t in terms)
     kappa = kappa0
     max_step = 0.1 * min(t.mech.undercut for t in terms)
     v = v0.copy()
-    f = _forces(terms, engaged, v, k)[0]
+    f = _forces(terms, engaged, v, k, arms)[0]
     r = load + f
-    nr = float(np.linalg.norm(r))
-    tol = 1e-7 * (1.0 + float(np.linalg.norm(load)))
+    nr = float(np.linalg.norm(r / metric))
+    tol = 1e-7 * (1.0 + float(np.linalg.norm(load[:3])))
     travelled = 0.0
+    M = np.diag(metric**2)
     for _ in range(3000):
         if nr < tol:
             return v, [], True
-        J = _jacobian(terms, engaged, v, k, f)
-        dv = np.linalg.solve(kappa * np.eye(3) - J, r)
-        n = float(np.linalg.norm(dv))
-        if n > max_step:
-            dv *= max_step / n
-            n = max_step
+        J = _jacobian(terms, engaged, v, k, arms, f)
+        dv = np.linalg.solve(kappa * M - J, r)
+        step = float(np.linalg.norm(dv * metric))
+        if step > max_step:
+            dv *= max_step / step
+            step = max_step
         v = v + dv
-        travelled += n
-        f, _, past = _forces(terms, engaged, v, k)
+        travelled += step
+        f, _, past = _forces(terms, engaged, v, k, arms)
         hit = [i for i, (on, p) in enumerate(zip(engaged, past, strict=True)) if on and p]
         if hit:
             return v, hit, False
         r = load + f
-        nr_new = float(np.linalg.norm(r))
+        nr_new = float(np.linalg.norm(r / metric))
         kappa = min(max(kappa * nr_new / max(nr, 1e-300), 1e-9 * kappa0), kappa0)
         nr = nr_new
         if travelled > 0.05:
@@ -455,20 +495,46 @@ def quasi_static_pull(
     *,
     steps: int = 30,
     cap_factor: float = 3.0,
+    gravity: F64 | None = GRAVITY,
+    rotation: bool = False,
+    pull_point: F64 | None = None,
 ) -> PullResult:
     """Pull `part` along `direction` (3,) with a slowly growing force and report the peak.
 
-    The part translates quasi-statically under F u plus the mates' forces (the same law as
-    the simulation, friction sliding outward); a mate past its undercut releases for good.
+    The part moves quasi-statically under F u applied at `pull_point` (3,) [m] (default:
+    `default_pull_point`), its weight, and the mates' forces (the same law as the
+    simulation, friction sliding outward); a mate past its undercut releases for good.
+    By default the part only translates, as when the puller holds its orientation (a
+    gripper on a stiff arm). With `rotation` it may also turn (small rotations about the
+    pull point); then it can hinge about a line through the mates still engaged, which the
+    snap-fit law alone does not stop (the parts' geometry would), and such a pull reports
+    inf.
     The load grows in `steps` steps up to `cap_factor` times the sum of the mates' straight-
     pull forces, each release located by bisection; the peak is the force at the last
-    release (inf when the part is still held at the cap)."""
+    release (inf when the part is still held at the cap). The part's weight (mass times
+    `gravity` (3,) [m/s^2]; None for none) acts throughout, so the peak is what the puller
+    must apply."""
     modes = modes if modes is not None else resolve_lateral_modes(assembly)
     terms = _terms(assembly, part, modes)
     u = _unit(np.asarray(direction, dtype=float))
+    p = (
+        default_pull_point(assembly, part)
+        if pull_point is None
+        else np.asarray(pull_point, dtype=float)
+    )
     if not terms:
-        return PullResult(u, 0.0, (), np.zeros((1, 3)), {})
+        return PullResult(u, 0.0, (), np.zeros((1, 3)), {}, p)
     k = _penalty_stiffness(terms)
+    the_part = assembly.part(part)
+    weight = np.zeros(3) if gravity is None else the_part.mass * np.asarray(gravity, dtype=float)
+    com = the_part.T_world_part[:3, :3] @ the_part.mesh.center_mass + the_part.T_world_part[:3, 3]
+    arms = [(float(a[0]), float(a[1]), float(a[2])) for a in (t.anchor - p for t in terms)]
+    length = float(np.sqrt(np.mean([np.dot(a, a) for a in arms]))) or 1.0
+    if rotation:
+        load0 = np.concatenate([weight, np.cross(com - p, weight)])
+        pull = np.concatenate([u, np.zeros(3)])
+    else:
+        load0, pull = weight, u
     finite = [
         t.mech.straight_pull_force for t in terms if math.isfinite(t.mech.straight_pull_force)
     ]
@@ -476,10 +542,10 @@ def quasi_static_pull(
     cap = cap_factor * scale
     dF = cap / steps
     engaged = [True] * len(terms)
-    v = np.zeros(3)
+    v = np.zeros(len(pull))
     F = 0.0
     order: list[tuple[str, float]] = []
-    travel = [v.copy()]
+    travel = [v[:3].copy()]
     peaks = {t.name: 0.0 for t in terms}
 
     def settle(F_: float, v_: F64, eng: list[bool]) -> tuple[F64, list[bool], list[float], bool]:
@@ -487,9 +553,9 @@ def quasi_static_pull(
         releases; False when the part runs away without releasing anything."""
         eng = list(eng)
         while True:
-            v_, new, ok = _relax(terms, eng, v_, F_ * u, k)
+            v_, new, ok = _relax(terms, eng, v_, F_ * pull + load0, k, arms, length)
             if not new:
-                return v_, eng, _forces(terms, eng, v_, k)[1], ok
+                return v_, eng, _forces(terms, eng, v_, k, arms)[1], ok
             for i in new:
                 eng[i] = False
             if not any(eng):
@@ -516,14 +582,14 @@ def quasi_static_pull(
         for t, mg in zip(terms, mags, strict=True):
             peaks[t.name] = max(peaks[t.name], mg)
         F, v, engaged = F_next, v_try, eng_try
-        travel.append(v.copy())
+        travel.append(v[:3].copy())
         if not ok:
             runaway = True  # a load component nothing resists: not a release
             break
     if runaway:
-        return PullResult(u, math.inf, tuple(order), np.array(travel), peaks)
+        return PullResult(u, math.inf, tuple(order), np.array(travel), peaks, p)
     peak = F if not any(engaged) else math.inf
-    return PullResult(u, peak, tuple(order), np.array(travel), peaks)
+    return PullResult(u, peak, tuple(order), np.array(travel), peaks, p)
 
 
 # ----------------------------------------------------------------- the part
@@ -571,14 +637,21 @@ def _withdraw_length(assembly: Assembly, part: str, s_bar: F64) -> float:
     return float(min(max(others.max() - mine.min(), 0.0) + 0.01, 0.5))
 
 
-def _pull_point(assembly: Assembly, part: str, result: PullResult) -> F64:
+def default_pull_point(assembly: Assembly, part: str) -> F64:
+    """(3,) where to pull `part` [m]: its mates' load points weighted by their straight-pull
+    forces (deflection forces for self-locking ones), so the pull does not favour a side."""
     pts, w = [], []
     for m in assembly.mates_of(part):
+        mech = SnapFitMechanics.from_mate(m)
         pts.append(assembly.tip_world(m))
-        w.append(result.mate_peaks.get(m.name, 0.0))
+        w.append(
+            mech.straight_pull_force
+            if math.isfinite(mech.straight_pull_force)
+            else mech.deflection_force
+        )
+    if not pts:
+        return np.asarray(assembly.part(part).mesh_world().center_mass)
     wa = np.asarray(w)
-    if wa.sum() <= 0:
-        wa = np.ones(len(pts))
     return np.asarray((wa[:, None] * np.asarray(pts)).sum(0) / wa.sum())
 
 
@@ -586,6 +659,7 @@ def _refine(
     assembly: Assembly,
     part: str,
     modes: dict[str, Resolved],
+    gravity: F64 | None,
     s_bar: F64,
     e: F64,
     t0: float,
@@ -597,7 +671,7 @@ def _refine(
     def at(t: float) -> tuple[F64, PullResult]:
         r = math.radians(t)
         u = _unit(math.cos(r) * s_bar + math.sin(r) * e)
-        return u, quasi_static_pull(assembly, part, u, modes)
+        return u, quasi_static_pull(assembly, part, u, modes, gravity=gravity)
 
     lo, hi = max(0.0, t0 - span), min(90.0, t0 + span)
     a, b = hi - g * (hi - lo), lo + g * (hi - lo)
@@ -620,9 +694,11 @@ def estimate_directions(
     *,
     step_deg: float = 5.0,
     modes: dict[str, Resolved] | None = None,
+    gravity: F64 | None = GRAVITY,
 ) -> DirectionReport:
     """Per-mate releases and the part's disassembly direction (module docstring).
 
+    gravity: (3,) [m/s^2]; the part's weight is part of the load (None: weightless).
     part: the part to take off (default: the assembly's target).
     step_deg: tilt step of the candidate search before refinement [deg]."""
     part = part or assembly.target
@@ -637,12 +713,13 @@ def estimate_directions(
     s_bar = _unit(np.sum([md.separation_world for md in mds], axis=0))
     axes = _tilt_axes(mds, s_bar)
     evaluated: list[tuple[F64, PullResult]] = [
-        (c, quasi_static_pull(assembly, part, c, modes)) for c in _candidates(s_bar, axes, step_deg)
+        (c, quasi_static_pull(assembly, part, c, modes, gravity=gravity))
+        for c in _candidates(s_bar, axes, step_deg)
     ]
     if len(axes) == 1:
         best_c, _ = min(evaluated, key=lambda cr: cr[1].peak_force)
         t_best = math.degrees(math.acos(min(1.0, float(best_c @ s_bar))))
-        evaluated.append(_refine(assembly, part, modes, s_bar, axes[0], t_best, step_deg))
+        evaluated.append(_refine(assembly, part, modes, gravity, s_bar, axes[0], t_best, step_deg))
     withdraw = _withdraw_length(assembly, part, s_bar)
     straight = next(r for c, r in evaluated if float(c @ s_bar) > 1 - 1e-12)
     cands: list[tuple[F64, float, bool]] = []
@@ -672,7 +749,7 @@ def estimate_directions(
         peak_force=r.peak_force,
         straight_pull_force=straight.peak_force,
         blocked=False,
-        pull_point_world=_pull_point(assembly, part, r),
+        pull_point_world=r.pull_point,
         release_order=r.release_order,
         arrows=arrows,
         candidates=tuple(cands),
@@ -683,7 +760,7 @@ def estimate_directions(
 def _arrows(
     assembly: Assembly, part: str, u: F64, s_bar: F64, r: PullResult, withdraw: float
 ) -> tuple[Arrow, ...]:
-    start = _pull_point(assembly, part, r)
+    start = r.pull_point
     release = r.travel[-1]
     tilt = math.acos(min(1.0, float(u @ s_bar)))
     if tilt >= DIAGONAL_THRESHOLD:

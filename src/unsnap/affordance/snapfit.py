@@ -270,6 +270,14 @@ class SnapFitMechanics:
         return min_pull_force(self.deflection_force, self.mu, self.return_angle, coupling)
 
     @cached_property
+    def sin_return(self) -> float:
+        return math.sin(self.return_angle)
+
+    @cached_property
+    def cos_return(self) -> float:
+        return math.cos(self.return_angle)
+
+    @cached_property
     def axial_travel_factor(self) -> float:
         """Tip travel along s per unit travel of the part while cammed (<= 1): the axial root
         spring k_a stretches by the hook's tension, T = (delta / C) tan beta."""
@@ -308,6 +316,12 @@ class LocalMateForce:
     tangential: float = 0.0
     f_w: float = 0.0
 
+    def next_anchor(self, friction_stiffness: float) -> float:
+        """Where the stick-slip friction's anchor moves after this step [m]."""
+        if friction_stiffness <= 0.0:
+            return self.tangential
+        return self.tangential + self.friction / friction_stiffness
+
 
 def mate_force_local(
     mech: SnapFitMechanics,
@@ -316,7 +330,8 @@ def mate_force_local(
     *,
     guided: bool,
     stiffness: float,
-    friction_trial: float | None = None,
+    friction_anchor: float | None = None,
+    friction_stiffness: float = 0.0,
     u_w: float = 0.0,
     side_play: float = math.inf,
 ) -> LocalMateForce:
@@ -329,16 +344,18 @@ def mate_force_local(
         lateral motion u_d deflects the hook (spring 1/C outward, stiff inward) and the
         return face is a stiff one-sided contact.
     stiffness: penalty stiffness [N/m] of the seat (u_s < 0), guide, inward stop and face.
-    friction_trial: wanted face friction [N] along t (e.g. from a stick spring); it is
-        clipped to the Coulomb bounds. None means sliding outward (a monotone pull).
+    friction_anchor, friction_stiffness: elasto-plastic (stick-slip) friction: the face
+        friction is -friction_stiffness (tangential - friction_anchor) [N], clipped to the
+        Coulomb bounds; the caller moves the anchor to `tangential + friction /
+        friction_stiffness` after each call (`LocalMateForce.next_anchor`). None means
+        sliding outward, as in a monotone pull.
     u_w, side_play: displacement along s x d [m] and the play the catch's window leaves
         the lip that way [m]; beyond it a stiff side stop acts.
 
     Beyond the undercut (`released`) the caller should stop applying the law.
     """
     C = mech.compliance
-    a = mech.return_angle
-    sa, ca = math.sin(a), math.cos(a)
+    sa, ca = mech.sin_return, mech.cos_return
     mu = mech.mu
     f_s = -stiffness * u_s if u_s < 0.0 else 0.0
     over = abs(u_w) - side_play
@@ -351,12 +368,17 @@ def mate_force_local(
             # the face cannot be climbed by pulling: the tip sticks, a stiff stop in s
             f_s += -stiffness * u_tip
             return LocalMateForce(f_s, f_d, 0.0, 0.0, False, 0.0, 0.0, tangential, f_w)
-        delta = min(u_tip * math.tan(a), mech.undercut)
-        released = u_tip * math.tan(a) >= mech.undercut
+        lift = u_tip * sa / ca
+        delta = min(lift, mech.undercut)
+        released = lift >= mech.undercut
         Q = delta / C  # lateral load the beam puts on the tip
         up = mu * Q / (ca - mu * sa)  # Coulomb bound, sliding outward
         down = mu * Q / (ca + mu * sa)  # sliding inward
-        f = -up if friction_trial is None else min(max(friction_trial, -up), down)
+        f = (
+            -up
+            if friction_anchor is None
+            else min(max(-friction_stiffness * (tangential - friction_anchor), -up), down)
+        )
         N = (Q - f * sa) / ca
         f_s += -N * sa + f * ca
         f_d += N * ca + f * sa
@@ -375,12 +397,19 @@ def mate_force_local(
     tangential = u_s * ca + u_d * sa
     N = 0.0
     f = 0.0
-    pen = sa * u_s - ca * u_d
+    # depth behind the return face (d = s tan a' through the assembled point); below the
+    # catch's floor (u_d < 0) the floor stop acts instead, so only u_d >= 0 counts here,
+    # which keeps the force continuous at the face's foot
+    pen = sa * u_s - ca * max(u_d, 0.0)
     if u_s > 0.0 and pen > 0.0 and not released:
         k_face = 1.0 / (1.0 / stiffness + 1.0 / mech.k_a)
         N = k_face * pen
         bound = mu * N
-        f = -bound if friction_trial is None else min(max(friction_trial, -bound), bound)
+        f = (
+            -bound
+            if friction_anchor is None
+            else min(max(-friction_stiffness * (tangential - friction_anchor), -bound), bound)
+        )
         f_s += -N * sa + f * ca
         f_d += N * ca + f * sa
     return LocalMateForce(f_s, f_d, e, mech.strain_at(e), released, N, f, tangential, f_w)
