@@ -112,3 +112,69 @@ def part_offset(loop: Loop) -> F64:
     """(3,) the part's origin in the TCP frame [m] (slip = its change)."""
     T = transform_inverse(loop.tcp()) @ loop.cell.T_world_body("part")
     return T[:3, 3]
+
+
+@dataclass
+class HoldResult:
+    """What a disturbance did to an arm holding a part in HYBRID."""
+
+    late_speed: float  # [m/s] peak TCP speed over the last 0.3 s
+    late_angular_speed: float  # [rad/s]
+    slip: float  # [m] change of the part's position in the hand
+    peak_correction: float  # [m] largest translational admittance correction
+    peak_rotation: float  # [rad] largest rotational correction
+    peak_force: float  # [N] largest external force at the mount
+
+    @property
+    def stable(self) -> bool:
+        return self.late_speed < 5e-3 and self.late_angular_speed < 0.05 and self.slip < 5e-3
+
+
+def hold_and_disturb(
+    config: ArmControllerConfig,
+    *,
+    part_mass: float = 1.5,
+    force: tuple[float, float, float] = (15.0, -10.0, 10.0),
+    torque: tuple[float, float, float] = (0.5, 0.5, 0.5),
+    push_time: float = 0.1,
+    seconds: float = 1.5,
+) -> HoldResult:
+    """Grasp the plate at the home pose, tare after 0.5 s, switch to HYBRID, push the part
+    with `force` [N] and `torque` [N m] (world) for `push_time` [s], then watch."""
+    from unsnap.control.modes import ArmMode
+
+    loop = make_loop("left", config, bodies=(part_in_hand("left", part_mass),))
+    grasp_in_place(loop)
+    T_hat = loop.ctl.T_world_cmd.copy()
+    for _ in range(500):
+        loop.tick(T_hat)
+    loop.tare()
+    p0 = part_offset(loop)
+    loop.ctl.set_mode(ArmMode.HYBRID)
+    cell = loop.cell
+    bid = mujoco.mj_name2id(cell.model, mujoco.mjtObj.mjOBJ_BODY, "part")
+    n = round(seconds / cell.timestep)
+    n_push = round(push_time / cell.timestep)
+    late = round(0.3 / cell.timestep)
+    T_prev = loop.tcp()
+    v, w, xs, rs, fs = [], [], [], [], []
+    from unsnap.control.fast_so3 import rotvec_between
+
+    for k in range(n):
+        cell.data.xfrc_applied[bid] = (*force, *torque) if 50 <= k < 50 + n_push else 0.0
+        out = loop.tick(T_hat)
+        T = loop.tcp()
+        v.append(float(np.linalg.norm(T[:3, 3] - T_prev[:3, 3])) / cell.timestep)
+        w.append(float(np.linalg.norm(rotvec_between(T[:3, :3], T_prev[:3, :3]))) / cell.timestep)
+        T_prev = T
+        xs.append(float(np.linalg.norm(out.correction[:3])))
+        rs.append(float(np.linalg.norm(out.correction[3:])))
+        fs.append(float(np.linalg.norm(loop.wrench_world()[:3])))
+    return HoldResult(
+        late_speed=max(v[-late:]),
+        late_angular_speed=max(w[-late:]),
+        slip=float(np.linalg.norm(part_offset(loop) - p0)),
+        peak_correction=max(xs),
+        peak_rotation=max(rs),
+        peak_force=max(fs),
+    )
