@@ -44,6 +44,9 @@ _COVER_DEFAULTS: dict[str, Any] = {
     "fan_center_xz": [-0.1, 0.29],
     "fan_radius": 0.2,
     "grille_bar_width": 0.012,
+    # The top flange runs on forward past the front plate as a lip [m]: the edge a person
+    # (or a parallel gripper) takes hold of to pull the cover off.
+    "lip_depth": 0.025,
 }
 
 
@@ -130,8 +133,10 @@ def condenser_housing(params: Mapping[str, Any], ctx: GeneratorContext) -> trime
     tt, tw, th = (_pos("tab_size", v) for v in _vec("tab_size", p["tab_size"], 3))
     ty, tz = _vec("tab_center_yz", p["tab_center_yz"], 2)
     tabs = [
-        _aabb([sx * W / 2 if sx > 0 else -W / 2 - tw, ty - tt / 2, tz - th / 2],
-              [W / 2 + tw if sx > 0 else -W / 2 + wall, ty + tt / 2, tz + th / 2])
+        _aabb(
+            [sx * W / 2 if sx > 0 else -W / 2 - tw, ty - tt / 2, tz - th / 2],
+            [W / 2 + tw if sx > 0 else -W / 2 + wall, ty + tt / 2, tz + th / 2],
+        )
         for sx in (-1.0, 1.0)
     ]
     for mate, T_this_hook in ctx.catches:
@@ -175,6 +180,9 @@ def condenser_cover(params: Mapping[str, Any], ctx: GeneratorContext) -> trimesh
         _aabb([-xo, -g - t, zb], [-W / 2 - g, fd, zt]),  # left (-x) flange
         _aabb([-xo, -g - t, H + g], [xo, fd, zt]),  # top flange
     ]
+    lip = check_range(p["lip_depth"], field="generator.params.lip_depth", low=0.0, high=0.1, unit="m")
+    if lip > 0:
+        pieces.append(_aabb([-xo, -g - t - lip, H + g], [xo, -g - t, zt]))  # pull lip
     cover = trimesh.boolean.union(pieces, engine="manifold")
     cover = trimesh.boolean.difference(
         [cover, _cyl_y(fx, fz, fr, -g - t - 0.01, -g + 0.01)], engine="manifold"
