@@ -105,3 +105,11 @@ def test_housing_has_a_pinchable_carrying_tab_on_each_side(asm) -> None:
     for x in (-0.42, 0.42):
         assert housing.contains([[x, -0.05, 0.42]]).all()
         assert not housing.contains([[x, -0.05 + 0.003, 0.42], [x, -0.05 - 0.003, 0.42]]).any()
+
+
+def test_cover_has_a_pull_lip_along_its_top_edge(asm) -> None:
+    cover = asm.part("front_cover").mesh_world()
+    # 3 mm thick at the top, standing 25 mm out in front of the front plate
+    y = -0.15 - 0.0005 - 0.003 - 0.0125
+    assert cover.contains([[0.2, y, 0.552]]).all()
+    assert not cover.contains([[0.2, y, 0.552 - 0.004], [0.2, y, 0.552 + 0.004]]).any()

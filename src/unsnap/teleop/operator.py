@@ -90,7 +90,7 @@ class SimulatedOperator:
         self._goal_key: tuple | None = None
         self._reach_done_at: float | None = None
         self._arm = ""
-        self._history: list[tuple[float, F64, bool]] = []
+        self._history: list[tuple[float, F64, bool, str]] = []
         self._noise = np.zeros(6)
         self._last_obs_t = -1e9
         self._obs = HandCommand(0.0, None)
@@ -104,12 +104,17 @@ class SimulatedOperator:
         c = self.config
         k = 0 if view.affordance_shown else 1
         if view.affordance_shown and view.candidates:
-            here = view.T_world_tcp[view.active_arm][:3, 3]
-            # The highlighted best candidates: pick the best of the three nearest.
-            near = sorted(
-                view.candidates, key=lambda cd: np.linalg.norm(cd.T_world_tcp[:3, 3] - here)
-            )
-            pick: Candidate = max(near[:3], key=lambda cd: cd.quality)
+            # The operator takes the ghost that looks nearest to the gripper as it is now:
+            # near in position and in orientation (a turn of 1 rad "costs" like 0.25 m).
+            T_now = view.T_world_tcp[view.active_arm]
+
+            def cost(cd: Candidate) -> float:
+                dp = float(np.linalg.norm(cd.T_world_tcp[:3, 3] - T_now[:3, 3]))
+                R = cd.T_world_tcp[:3, :3].T @ T_now[:3, :3]
+                ang = math.acos(max(-1.0, min(1.0, (np.trace(R) - 1.0) / 2.0)))
+                return dp + 0.25 * ang - 0.05 * cd.quality
+
+            pick: Candidate = min(view.candidates, key=cost)
             T = pick.T_world_tcp.copy()
         elif view.candidates:
             # No affordance on screen: the operator guesses a grasp on the visible part. We
@@ -244,16 +249,16 @@ class SimulatedOperator:
         self._noise = a * self._noise + math.sqrt(1 - a * a) * sd * self.rng.normal(size=6)
         T[:3, 3] += self._noise[:3]
         T[:3, :3] = rotvec_to_matrix(self._noise[3:]) @ T[:3, :3]
-        self._history.append((t, T, self._grip))
+        self._history.append((t, T, self._grip, self._arm))
         # Latency: report the newest tracking result at least `latency` seconds old, stamped
         # with its capture time (consumers judge staleness by it).
         while len(self._history) > 1 and self._history[1][0] <= t - c.latency + 1e-9:
             self._history.pop(0)
-        t_seen, T_seen, grip = self._history[0]
+        t_seen, T_seen, grip, arm_seen = self._history[0]
         if t_seen <= t - c.latency + 1e-9:
-            self._obs = HandCommand(t_seen, T_seen, grip, arm=self._arm)
+            self._obs = HandCommand(t_seen, T_seen, grip, arm=arm_seen)
         else:
-            self._obs = HandCommand(t_seen, None, False, arm=self._arm)
+            self._obs = HandCommand(t_seen, None, False, arm=arm_seen)
         return self._obs
 
     @property

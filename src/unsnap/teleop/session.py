@@ -221,9 +221,36 @@ class Session:
             st = cell.arms[name].read_state()
             self.controllers[name].reset(st)
             self._hold_T[name] = self.controllers[name].T_world_cmd.copy()
+        if cfg.reachable_only:
+            self._keep_reachable(used)
         self._settled_tare_pending: set[str] = set()
 
     # ------------------------------------------------------------------ helpers
+
+    def _keep_reachable(self, arms: list[str]) -> None:
+        """Show each arm only the candidates of its part that its IK can reach."""
+        from unsnap.teleop.reachability import reachable_mask
+
+        for arm in arms:
+            part = self._part_for(arm)
+            a = self.affordances[part]
+            T_tcp = self._candidates_world(part) @ T_FLANGE_TCP
+            q = self.cell.arms[arm].read_state().q
+            mask = reachable_mask(
+                self.controllers[arm].kin, q, T_tcp, pregrasp_distance=self.config.pregrasp_distance
+            )
+            self.notes.append(
+                f"{arm}: {int(mask.sum())} of {len(mask)} {part} candidates reachable"
+            )
+            if not mask.any():
+                raise ConfigError(
+                    f"the {arm} arm can reach none of the {len(mask)} grasp candidates on {part}",
+                    field="affordances",
+                )
+            self.affordances = {
+                **self.affordances,
+                part: replace(a, T_part_gripper=a.T_part_gripper[mask], quality=a.quality[mask]),
+            }
 
     @property
     def t(self) -> float:

@@ -94,6 +94,7 @@ class SessionConfig:
     selection: SelectionConfig = field(default_factory=SelectionConfig)
     monitors: MonitorConfig = field(default_factory=MonitorConfig)
     record_period: float = 0.02  # [s]
+    reachable_only: bool = True  # show only candidates the arm's IK can reach
 
     def __post_init__(self) -> None:
         check_range(self.control_period, field="control_period", low=1e-4, high=0.05, unit="s")

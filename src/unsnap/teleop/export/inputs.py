@@ -1,0 +1,121 @@
+"""Reading the episodes to export: every input must be an unsnap episode (`.npz` with its
+`.json` beside it), and all of them must have the same series with the same shapes. Every
+check runs before anything is written; an error names the offending file."""
+
+from __future__ import annotations
+
+import json
+import zipfile
+from dataclasses import dataclass
+from pathlib import Path
+
+import numpy as np
+
+from unsnap.errors import ConfigError
+from unsnap.teleop.recorder import Episode, load_episode
+
+GROUPS = ("obs", "action", "truth")
+
+
+@dataclass(frozen=True)
+class Source:
+    """One loaded episode and the file it came from."""
+
+    path: Path
+    episode: Episode
+
+    @property
+    def n(self) -> int:
+        return self.episode.n
+
+    @property
+    def success(self) -> bool:
+        return bool(self.episode.meta.get("success", False))
+
+
+def expand(paths: list[Path]) -> list[Path]:
+    """Files to read: each path as given, a directory as its `*.npz` files (sorted). A path
+    given twice is an error (it would duplicate a demonstration)."""
+    out: list[Path] = []
+    for p in paths:
+        p = Path(p)
+        if p.is_dir():
+            found = sorted(p.glob("*.npz"))
+            if not found:
+                raise ConfigError("directory holds no episode (.npz) files", source=str(p))
+            out.extend(found)
+        else:
+            out.append(p)
+    seen: dict[Path, Path] = {}
+    for p in out:
+        key = p.with_suffix(".npz").resolve()
+        if key in seen:
+            raise ConfigError(f"episode given twice (also as {seen[key]})", source=str(p))
+        seen[key] = p
+    if not out:
+        raise ConfigError("no episodes given", field="episodes")
+    return out
+
+
+def read_one(path: Path) -> Source:
+    """Load one episode; anything that is not an unsnap episode raises `ConfigError` naming
+    the file."""
+    if not path.exists():
+        raise ConfigError("file not found", source=str(path))
+    if path.suffix not in (".npz", ".json"):
+        raise ConfigError(
+            "not an unsnap episode: expected a .npz file with its .json metadata beside it",
+            source=str(path),
+        )
+    try:
+        ep = load_episode(path)
+    except ConfigError:
+        raise
+    except (zipfile.BadZipFile, json.JSONDecodeError, OSError, ValueError, KeyError) as e:
+        raise ConfigError(
+            f"not an unsnap episode (cannot be read: {type(e).__name__}: {e})", source=str(path)
+        ) from None
+    src = str(path.with_suffix(".npz"))
+    if "t" not in ep.series:
+        raise ConfigError("episode has no time series 't'", source=src)
+    n = ep.n
+    if n < 1:
+        raise ConfigError("episode has no samples", source=src)
+    for k, v in ep.series.items():
+        if v.shape[:1] != (n,):
+            raise ConfigError(f"series has {v.shape[0]} samples, 't' has {n}", source=src, field=k)
+        if k != "t" and k.split("/", 1)[0] not in GROUPS:
+            raise ConfigError(
+                f"series key outside the groups {', '.join(GROUPS)}", source=src, field=k
+            )
+        if not np.issubdtype(v.dtype, np.number) and v.dtype != np.bool_:
+            raise ConfigError(f"series is not numeric ({v.dtype})", source=src, field=k)
+    if not any(k.startswith("action/") for k in ep.series):
+        raise ConfigError("episode has no action/ series", source=src)
+    if not any(k.startswith("obs/") for k in ep.series):
+        raise ConfigError("episode has no obs/ series", source=src)
+    t = ep.series["t"]
+    if n > 1 and not np.all(np.diff(t) > 0):
+        raise ConfigError("times are not strictly increasing", source=src, field="t")
+    return Source(path.with_suffix(".npz"), ep)
+
+
+def read_all(paths: list[Path]) -> list[Source]:
+    """Load every input and check they agree: same series keys with the same per-sample
+    shapes as the first one."""
+    sources = [read_one(p) for p in expand(paths)]
+    first = sources[0]
+    ref = {k: v.shape[1:] for k, v in first.episode.series.items()}
+    for s in sources[1:]:
+        got = {k: v.shape[1:] for k, v in s.episode.series.items()}
+        if got.keys() != ref.keys():
+            diff = sorted(set(got) ^ set(ref))
+            raise ConfigError(f"series differ from {first.path.name}'s: {diff}", source=str(s.path))
+        for k, shape in got.items():
+            if shape != ref[k]:
+                raise ConfigError(
+                    f"sample shape {shape} differs from {first.path.name}'s {ref[k]}",
+                    source=str(s.path),
+                    field=k,
+                )
+    return sources

@@ -1,0 +1,198 @@
+"""Episodes as one robomimic HDF5 file (`demos.hdf5`), written with h5py.
+
+Layout (robomimic's, plus unsnap's extras; N = samples of a demo):
+
+    data/                         attrs: total (samples), env_args (JSON), unsnap (JSON)
+      demo_0/                     attrs: num_samples, success, failure, source, meta (JSON)
+        obs/<name>                (N, ...) one per `obs/...` series, name = path with '_'
+                                  (`obs/right/q` -> `right_q` (N, 7) [rad]); camera frames
+                                  (`.../rgb`, `.../image`) as uint8 (N, H, W, C)
+        next_obs/<name>           optional: obs shifted by one sample (last one repeated)
+        actions                   (N, A) float: the chosen `action/...` series flattened and
+                                  concatenated in the order of data.attrs action_layout
+        action_dict/<name>        (N, ...) each action series in its own shape
+        states                    (N, S) float: the `truth/...` series (ground truth, e.g.
+                                  part poses position [m] + quaternion wxyz), flattened
+        rewards                   (N,) 1.0 at the last sample of a successful demo, else 0
+        dones                     (N,) 1 at the last sample, else 0
+        timestamps                (N,) session time [s]
+    mask/<filter>                 demo names (bytes): `success`, and `train`/`valid` when a
+                                  validation fraction is asked for
+
+`env_args` carries what a trainer needs without unsnap: rates, units per key, frames, the
+action and state layouts. Its `type` is 0: robomimic knows no unsnap environment, so the file
+is for offline training (rollouts need the unsnap simulator).
+"""
+
+from __future__ import annotations
+
+import json
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from unsnap.errors import ConfigError, MissingDependencyError
+from unsnap.teleop.export.inputs import Source
+from unsnap.teleop.export.layout import Layout, concat, flat_name, is_image
+
+FILE_NAME = "demos.hdf5"
+FORMAT = "unsnap-robomimic"
+FORMAT_VERSION = 1
+
+
+@dataclass(frozen=True)
+class RobomimicOptions:
+    """next_obs: also write `next_obs/` (only offline-RL algorithms read it).
+    float32: store float series as float32 (half the size; the default keeps float64 so a
+    reload gives the recorded values exactly). compression: gzip level 0-9 (0: none).
+    valid_fraction: share of demos put in `mask/valid` (rest in `mask/train`), chosen by
+    `seed`; 0 writes no train/valid masks."""
+
+    next_obs: bool = False
+    float32: bool = False
+    compression: int = 4
+    valid_fraction: float = 0.0
+    seed: int = 0
+
+    def __post_init__(self) -> None:
+        if not 0 <= self.compression <= 9:
+            raise ConfigError(f"{self.compression} is outside 0-9", field="compression")
+        if not 0.0 <= self.valid_fraction < 1.0:
+            raise ConfigError(f"{self.valid_fraction} is outside [0, 1)", field="valid_fraction")
+
+
+def _h5py() -> Any:
+    try:
+        import h5py
+    except ImportError:
+        raise MissingDependencyError(
+            "h5py", "dataset", "Exporting demonstrations in the robomimic HDF5 layout"
+        ) from None
+    return h5py
+
+
+def _as_stored(key: str, a: np.ndarray, float32: bool) -> np.ndarray:
+    if is_image(key, a.shape[1:]):
+        if a.size and (a.min() < 0 or a.max() > 255 or not np.all(a == np.round(a))):
+            raise ConfigError(
+                "camera frames must hold integers 0-255 to be stored as uint8", field=key
+            )
+        return a.astype(np.uint8)
+    if np.issubdtype(a.dtype, np.floating):
+        return a.astype(np.float32 if float32 else np.float64)
+    return a
+
+
+def _dataset(group: Any, name: str, data: np.ndarray, compression: int) -> None:
+    kw: dict[str, Any] = {}
+    if compression and data.size:
+        kw = {"compression": "gzip", "compression_opts": compression}
+        if data.ndim == 4:  # one chunk per camera frame
+            kw["chunks"] = (1, *data.shape[1:])
+    group.create_dataset(name, data=data, **kw)
+
+
+def env_args(sources: list[Source], layout: Layout) -> dict[str, Any]:
+    meta = sources[0].episode.meta
+    period = float(meta.get("period_s", 0.0))
+    return {
+        "env_name": "unsnap-" + str(meta.get("method", "session")),
+        "type": 0,
+        "env_kwargs": {
+            "sample_period_s": period,
+            "sample_rate_hz": 1.0 / period if period > 0 else None,
+            "control_period_s": meta.get("control_period_s"),
+            "units": layout.units,
+            "frames": meta.get("frames", ""),
+            "arms": meta.get("arms"),
+            "action_layout": [s.as_dict() for s in layout.action_slots()],
+            "state_layout": [s.as_dict() for s in layout.state_slots()],
+            "obs": {flat_name(k): k for k in layout.obs_keys},
+        },
+    }
+
+
+def write_robomimic(
+    sources: list[Source], stage: Path, layout: Layout, options: RobomimicOptions
+) -> Path:
+    """Write `stage/demos.hdf5`; returns its path."""
+    h5py = _h5py()
+    stage.mkdir(parents=True)
+    path = stage / FILE_NAME
+    o = options
+    names = [f"demo_{i}" for i in range(len(sources))]
+    args = env_args(sources, layout)
+    with h5py.File(path, "w") as f:
+        data = f.create_group("data")
+        total = 0
+        for name, src in zip(names, sources, strict=True):
+            ep, n = src.episode, src.n
+            g = data.create_group(name)
+            obs = g.create_group("obs")
+            for k in layout.obs_keys:
+                _dataset(obs, flat_name(k), _as_stored(k, ep.series[k], o.float32), o.compression)
+            if o.next_obs:
+                nxt = g.create_group("next_obs")
+                for k in layout.obs_keys:
+                    a = ep.series[k]
+                    shifted = np.concatenate([a[1:], a[-1:]], axis=0)
+                    _dataset(nxt, flat_name(k), _as_stored(k, shifted, o.float32), o.compression)
+            ftype = np.float32 if o.float32 else np.float64
+            _dataset(
+                g,
+                "actions",
+                concat(ep.series, layout.action_slots(), n).astype(ftype),
+                o.compression,
+            )
+            ad = g.create_group("action_dict")
+            for k in layout.action_keys:
+                _dataset(ad, flat_name(k), _as_stored(k, ep.series[k], o.float32), o.compression)
+            _dataset(
+                g, "states", concat(ep.series, layout.state_slots(), n).astype(ftype), o.compression
+            )
+            rewards = np.zeros(n)
+            rewards[-1] = 1.0 if src.success else 0.0
+            dones = np.zeros(n, dtype=np.int64)
+            dones[-1] = 1
+            g.create_dataset("rewards", data=rewards)
+            g.create_dataset("dones", data=dones)
+            g.create_dataset("timestamps", data=ep.series["t"].astype(np.float64))
+            g.attrs["num_samples"] = n
+            g.attrs["success"] = src.success
+            failure = ep.meta.get("failure")
+            g.attrs["failure"] = "" if failure is None else str(failure)
+            g.attrs["source"] = src.path.name
+            g.attrs["meta"] = json.dumps(ep.meta, default=_json_default)
+            total += n
+        data.attrs["total"] = total
+        data.attrs["env_args"] = json.dumps(args)
+        data.attrs["unsnap"] = json.dumps(
+            {
+                "format": FORMAT,
+                "version": FORMAT_VERSION,
+                "num_demos": len(sources),
+                "sources": [s.path.name for s in sources],
+            }
+        )
+        mask = f.create_group("mask")
+        ok = [nm for nm, s in zip(names, sources, strict=True) if s.success]
+        mask.create_dataset("success", data=np.array(ok, dtype="S"))
+        if o.valid_fraction > 0:
+            rng = np.random.default_rng(o.seed)
+            order = rng.permutation(len(names))
+            n_valid = max(1, round(o.valid_fraction * len(names))) if len(names) > 1 else 0
+            valid = sorted(names[i] for i in order[:n_valid])
+            train = [nm for nm in names if nm not in valid]
+            mask.create_dataset("train", data=np.array(train, dtype="S"))
+            mask.create_dataset("valid", data=np.array(valid, dtype="S"))
+    return path
+
+
+def _json_default(o: Any) -> Any:
+    if isinstance(o, np.ndarray):
+        return o.tolist()
+    if isinstance(o, np.generic):
+        return o.item()
+    return str(o)
