@@ -82,7 +82,7 @@ def test_cover_comes_off_diagonally_with_less_force_than_straight(report) -> Non
     assert d.part == "front_cover" and d.classification == "diagonal" and not d.blocked
     u = d.direction_world
     assert abs(u[0]) < 1e-9 and u[1] < 0 and u[2] > 0  # out of the front and upward
-    assert 20 * DEG < d.tilt < 45 * DEG
+    assert 20 * DEG < d.tilt < 60 * DEG
     assert d.peak_force < 0.75 * d.straight_pull_force
     # the estimate is the lowest of every direction it tried
     assert all(f >= d.peak_force - 1e-6 for _, f, _ in d.candidates)

@@ -8,10 +8,12 @@
 3. The part: pulls in candidate directions u, tilted from the mean separation axis toward
    the free mates' release directions, are solved quasi-statically with the same contact law
    the simulation uses (`unsnap.affordance.snapfit.mate_force_local`): the part translates
-   (the grasp holds its orientation) under its weight and a force F u that grows until
-   every mate has released; the largest F on the way is the direction's peak force. The direction
-   with the least peak force whose path (release, then withdrawal) does not collide with the
-   other parts wins (`PartDirection`).
+   (the grasp holds its orientation) under its weight and a force F u, applied at the
+   mates' W'-weighted centre (`default_pull_point`), that grows until every mate has
+   released; the largest F on the way is the direction's peak force (releases are located
+   by bisection; a snap-through past a limit load is followed until hooks clear). The
+   direction with the least peak force whose path (release, then withdrawal) does not
+   collide with the other parts wins (`PartDirection`).
 
 Horizontal: one arrow along the separation axis. Diagonal (tilt >= 10 deg): two arrows, the
 first along the pull until the hooks release, the second from its tip along the separation
@@ -335,11 +337,10 @@ def mate_direction(
 class _Term:
     name: str
     mech: SnapFitMechanics
-    R: F64  # (3, 3) world columns s, d, w of the mate (hook relative to catch)
     sign: float  # +1: the moving part carries the hook; -1: the catch
     guided: bool
     anchor: F64
-    axes: tuple[tuple[float, float, float], ...]  # the columns of R as floats, for speed
+    axes: tuple[tuple[float, float, float], ...]  # world s, d, s x d of the mate, as floats
 
 
 def _terms(assembly: Assembly, part: str, modes: dict[str, Resolved]) -> list[_Term]:
@@ -351,7 +352,6 @@ def _terms(assembly: Assembly, part: str, modes: dict[str, Resolved]) -> list[_T
             _Term(
                 m.name,
                 SnapFitMechanics.from_mate(m),
-                R,
                 _sign(m, part),
                 modes[m.name] == "guided",
                 assembly.tip_world(m),
