@@ -69,6 +69,9 @@ def add_hande(
             limited=mujoco.mjtLimited.mjLIMITED_TRUE,
             damping=0.0,
             armature=0.05,
+            # a stiff end stop: the squeezing servo must not push the fingers through it
+            solref_limit=[0.002, 1.0],
+            solimp_limit=[0.99, 0.999, 0.0005, 0.5, 2.0],
         )
         finger.add_geom(
             name=f"{prefix}finger_{side}_col",

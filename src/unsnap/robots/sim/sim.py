@@ -27,6 +27,7 @@ from unsnap.robots.base import (
 )
 from unsnap.robots.hande_geometry import HANDE
 from unsnap.robots.sim.cell import CellConfig, build_model
+from unsnap.robots.sim.hande import FINGER_KP
 from unsnap.robots.sim.iiwa import JOINT_NAMES
 
 StepHook = Callable[["SimCell"], None]
@@ -34,6 +35,7 @@ StepHook = Callable[["SimCell"], None]
 # The setpoint generator runs the joints at most this fraction of the rated speed, so the
 # servo's tracking lag never pushes the measured speed over the limit.
 SPEED_MARGIN = 0.92
+SQUEEZE_MARGIN = 1.5  # the closing setpoint runs 1.5 x (force / kp) past the target
 JOINT_ACCEL = 6.0  # [rad/s^2] setpoint acceleration limit (smooth starts and stops)
 
 
@@ -235,6 +237,7 @@ class SimGripper(Gripper):
         self.speed = self.max_speed
         self.force = self.min_force
         self.setpoint_width = self.max_width
+        self._squeeze = 0.0
 
     def connect(self) -> None:
         self._connected = True
@@ -254,6 +257,10 @@ class SimGripper(Gripper):
             return r
         self.target_width, self.speed, self.force = r.width, r.speed, r.force
         self._cell.model.actuator_forcerange[self._act] = [-r.force, r.force]
+        # Closing squeezes with the force setting whatever the object's size: the servo aims
+        # past the target, so its force saturates at the limit once the fingers are stopped.
+        closing = r.width < self.width() - 1e-4
+        self._squeeze = SQUEEZE_MARGIN * r.force / FINGER_KP if closing else 0.0
         return r
 
     def width(self) -> float:
@@ -280,15 +287,21 @@ class SimGripper(Gripper):
 
     def hold_current(self) -> None:
         self.setpoint_width = self.target_width = self.width()
+        self._squeeze = 0.0
         self._cell.data.ctrl[self._act] = self.setpoint_width / 2
 
     def _advance(self, dt: float) -> None:
         e = self.target_width - self.setpoint_width
-        step = self.speed * dt
-        self.setpoint_width = (
-            self.target_width if abs(e) <= step else (self.setpoint_width + np.sign(e) * step)
-        )
-        self._cell.data.ctrl[self._act] = self.setpoint_width / 2
+        if e != 0.0:
+            step = self.speed * dt
+            if abs(e) <= step:
+                self.setpoint_width = self.target_width
+            else:
+                self.setpoint_width += step if e > 0 else -step
+        half = 0.5 * self.setpoint_width - self._squeeze
+        ctrl = self._cell.data.ctrl
+        ctrl[self._act0] = half
+        ctrl[self._act1] = half
 
 
 class SimCell:
