@@ -208,3 +208,26 @@ def test_dual_arm_controller_is_two_independent_arms():
     np.testing.assert_allclose(kins["right"].fk(qs["right"])[:3, 3], T_r[:3, 3], atol=1e-5)
     with pytest.raises(ConfigError, match="no arm"):
         dual.set_mode("middle", ArmMode.HYBRID)
+
+
+def test_config_from_a_yaml_section_names_the_file_and_the_field():
+    c = ArmControllerConfig.from_dict(
+        {
+            "admittance": {"mass": [10, 1], "stiffness": [2000, 50], "damping_ratio": 1.0},
+            "safety": {"wrench": {"force_limit": 80.0}, "target_timeout": 0.2},
+            "ik": {"posture_gain": 2.0},
+            "blend_time": 0.5,
+        },
+        source="cell.yaml",
+    )
+    assert c.safety.wrench.force_limit == 80.0 and c.ik.posture_gain == 2.0
+    for bad, field in (
+        ({"admittance": {"mass": 0, "damping": 1, "stiffness": 1}}, r"mass\[x\]"),
+        ({"safety": {"limits": {"linear_speed": -1}}}, "linear_speed"),
+        ({"ik": {"gain": 3}}, "gain"),
+        ({"speed": 1}, "unknown keys"),
+    ):
+        with pytest.raises(
+            ConfigError, match=rf"^cell.yaml: {field}|^cell.yaml: controller: {field}"
+        ):
+            ArmControllerConfig.from_dict(bad, source="cell.yaml")

@@ -155,7 +155,6 @@ def _push(mode, action=GuardAction.MONITOR, hold=1.5):
     return np.array(forces), levels, out, loop
 
 
-@pytest.mark.slow
 def test_position_mode_drives_the_mount_wrench_over_the_limit():
     forces, levels, out, loop = _push(ArmMode.POSITION)
     limit = loop.ctl.config.safety.wrench.force_limit
@@ -163,7 +162,6 @@ def test_position_mode_drives_the_mount_wrench_over_the_limit():
     assert out.status.mount_overloaded and GuardLevel.OVERLOAD in levels
 
 
-@pytest.mark.slow
 def test_hybrid_mode_stays_near_k_times_penetration_and_under_the_limit():
     forces, levels, out, loop = _push(ArmMode.HYBRID)
     adm = loop.ctl.config.admittance
@@ -179,7 +177,6 @@ def test_hybrid_mode_stays_near_k_times_penetration_and_under_the_limit():
     assert max(levels) is GuardLevel.OK and not out.status.mount_overloaded
 
 
-@pytest.mark.slow
 def test_the_guard_keeps_position_mode_under_the_limit_by_acting_first():
     forces, levels, _, loop = _push(ArmMode.POSITION, action=GuardAction.RETREAT)
     limit = loop.ctl.config.safety.wrench.force_limit

@@ -53,7 +53,6 @@ def test_defaults_are_stable_holding_a_part():
     assert r.peak_correction > 2e-3 and r.peak_rotation > 5e-4  # the push did move it
 
 
-@pytest.mark.slow
 def test_lightest_stable_setting_and_the_margin_of_the_defaults():
     light = hold_and_disturb(
         ArmControllerConfig(admittance=_adm(LIGHTEST_STABLE_MASS), safety=TRANSPARENT)
@@ -67,7 +66,6 @@ def test_lightest_stable_setting_and_the_margin_of_the_defaults():
     assert DEFAULT_MASS[0] >= MARGIN * LIGHTEST_STABLE_MASS
 
 
-@pytest.mark.slow
 @pytest.mark.parametrize(
     "k,zeta,mass,part",
     [

@@ -34,6 +34,7 @@ import numpy as np
 import scipy.linalg
 from numpy.typing import ArrayLike
 
+from unsnap.control.config_source import with_source
 from unsnap.control.fast_so3 import exp_rotvec
 from unsnap.errors import ConfigError, check_range
 from unsnap.geometry.se3 import F64
@@ -152,7 +153,7 @@ class AdmittanceConfig:
                 return cls.from_stiffness(**kw)
             return cls(**kw)
         except ConfigError as e:
-            raise ConfigError(str(e), source=source, field=e.field) from None
+            raise with_source(e, source) from None
         except TypeError as e:
             raise ConfigError(str(e), source=source, field="admittance") from None
 

@@ -22,12 +22,15 @@ depends on which backend runs the arm.
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass, field
+from collections.abc import Mapping
+from dataclasses import dataclass, field, fields
+from typing import Any
 
 import numpy as np
 from numpy.typing import ArrayLike
 
 from unsnap.control.admittance import AdmittanceConfig, AdmittanceFilter, apply_correction
+from unsnap.control.config_source import with_source
 from unsnap.control.defaults import default_admittance
 from unsnap.control.fast_so3 import exp_rotvec, rotvec_between
 from unsnap.control.ik import DifferentialIK, IKConfig
@@ -81,6 +84,38 @@ class ArmControllerConfig:
         )
         if self.posture is not None and len(self.posture) != 7:
             raise ConfigError(f"needs 7 joint angles, got {len(self.posture)}", field="posture")
+
+    @classmethod
+    def from_dict(
+        cls, data: Mapping[str, Any], *, source: str | None = None
+    ) -> ArmControllerConfig:
+        """From a mapping (a YAML section) with optional sections `admittance`, `ik`,
+        `safety`, `range_of_motion` and the scalar fields; errors name source and field."""
+        allowed = {f.name for f in fields(cls)}
+        unknown = set(data) - allowed
+        if unknown:
+            raise ConfigError(
+                f"unknown keys {sorted(unknown)}; allowed: {sorted(allowed)}",
+                source=source,
+                field="controller",
+            )
+        kw: dict[str, Any] = dict(data)
+        try:
+            if "admittance" in kw:
+                kw["admittance"] = AdmittanceConfig.from_dict(kw["admittance"], source=source)
+            if "safety" in kw:
+                kw["safety"] = SafetyConfig.from_dict(kw["safety"], source=source)
+            if "ik" in kw:
+                kw["ik"] = IKConfig(**kw["ik"])
+            if "range_of_motion" in kw:
+                kw["range_of_motion"] = RangeOfMotionConfig(**kw["range_of_motion"])
+            if kw.get("posture") is not None:
+                kw["posture"] = tuple(float(v) for v in kw["posture"])
+            return cls(**kw)
+        except ConfigError as e:
+            raise with_source(e, source) from None
+        except TypeError as e:
+            raise ConfigError(str(e), source=source, field="controller") from None
 
 
 @dataclass(slots=True)

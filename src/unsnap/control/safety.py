@@ -22,6 +22,7 @@ import numpy as np
 from numpy.typing import ArrayLike
 
 from unsnap.control.cartesian_limiter import CartesianLimiter, CartesianLimits
+from unsnap.control.config_source import with_source
 from unsnap.control.fast_so3 import exp_rotvec, rotvec_between
 from unsnap.control.input_check import finite_vector, valid_transform
 from unsnap.control.watchdog import Watchdog
@@ -70,7 +71,7 @@ class SafetyConfig:
                 kw["wrench"] = WrenchGuardConfig(**kw["wrench"])
             return cls(**kw)
         except ConfigError as e:
-            raise ConfigError(str(e), source=source, field=e.field) from None
+            raise with_source(e, source) from None
         except TypeError as e:
             raise ConfigError(str(e), source=source, field="safety") from None
 
