@@ -46,12 +46,19 @@ def expand(paths: list[Path]) -> list[Path]:
             out.extend(found)
         else:
             out.append(p)
+    # An episode named by both its files (as `runs/*` expands) is one episode; the same
+    # episode named twice otherwise would duplicate a demonstration.
     seen: dict[Path, Path] = {}
+    unique: list[Path] = []
     for p in out:
         key = p.with_suffix(".npz").resolve()
         if key in seen:
+            if p.suffix != seen[key].suffix and {p.suffix, seen[key].suffix} == {".npz", ".json"}:
+                continue
             raise ConfigError(f"episode given twice (also as {seen[key]})", source=str(p))
         seen[key] = p
+        unique.append(p)
+    out = unique
     if not out:
         raise ConfigError("no episodes given", field="episodes")
     return out

@@ -1,0 +1,99 @@
+"""`unsnap export`: recorded episodes as an imitation-learning dataset (robomimic HDF5 or
+LeRobot). The command function is registered on the main `unsnap` app; `python -m
+unsnap.teleop.export_cli` runs it alone."""
+
+from __future__ import annotations
+
+from pathlib import Path
+from typing import Annotated
+
+import typer
+from rich.console import Console
+
+from unsnap.errors import UnsnapError
+
+
+def export(
+    episodes: Annotated[
+        list[Path],
+        typer.Argument(
+            help="Episode files (.npz with their .json beside them) or folders of them.",
+            show_default=False,
+        ),
+    ],
+    format: Annotated[
+        str, typer.Option("--format", "-f", help="Dataset format: robomimic or lerobot.")
+    ] = "robomimic",
+    out: Annotated[
+        Path, typer.Option("--out", "-o", help="Output folder (must not exist or be empty).")
+    ] = Path("dataset"),
+    overwrite: Annotated[
+        bool, typer.Option("--overwrite", help="Replace a non-empty --out (atomically).")
+    ] = False,
+    action: Annotated[
+        list[str] | None,
+        typer.Option(
+            "--action",
+            help="An action/... series to put in the action vector (repeat; default: all).",
+        ),
+    ] = None,
+    only_success: Annotated[
+        bool, typer.Option("--only-success", help="Drop episodes whose session failed.")
+    ] = False,
+    next_obs: Annotated[
+        bool, typer.Option("--next-obs", help="robomimic: also write next_obs/ (offline RL).")
+    ] = False,
+    float32: Annotated[
+        bool, typer.Option("--float32", help="robomimic: store floats as float32 (half size).")
+    ] = False,
+    valid_fraction: Annotated[
+        float,
+        typer.Option(
+            "--valid-fraction", min=0.0, max=0.99, help="robomimic: share of demos in mask/valid."
+        ),
+    ] = 0.0,
+    seed: Annotated[int, typer.Option(help="Seed of the train/valid split.")] = 0,
+    repo_id: Annotated[
+        str, typer.Option("--repo-id", help="lerobot: the dataset's repo id.")
+    ] = "unsnap/demos",
+) -> None:
+    """Export recorded episodes as an imitation-learning dataset: robomimic's HDF5 layout
+    (data/demo_N/obs/..., actions, rewards, dones, states, attributes with rates, units and
+    frames; written with h5py) or a LeRobot dataset (needs the optional lerobot package).
+    Every input is checked first and the output appears only when complete.
+
+    Example: unsnap export runs/*.npz --format robomimic --out datasets/cover
+    """
+    from unsnap.teleop.export import RobomimicOptions, export_episodes
+
+    err = Console(stderr=True)
+    try:
+        s = export_episodes(
+            episodes,
+            out=out,
+            format=format,
+            overwrite=overwrite,
+            actions=action or None,
+            include_failed=not only_success,
+            repo_id=repo_id,
+            robomimic=RobomimicOptions(
+                next_obs=next_obs, float32=float32, valid_fraction=valid_fraction, seed=seed
+            ),
+        )
+    except UnsnapError as e:
+        err.print(f"[red]error:[/red] {e}")
+        raise typer.Exit(code=2) from None
+    Console().print(
+        f"wrote {s.format} dataset {s.out}: {s.episodes} episodes ({s.successes} successful), "
+        f"{s.samples} samples, {s.bytes / 1e6:.2f} MB in {s.seconds:.2f} s"
+    )
+
+
+def main() -> None:
+    app = typer.Typer(add_completion=False)
+    app.command()(export)
+    app()
+
+
+if __name__ == "__main__":
+    main()
