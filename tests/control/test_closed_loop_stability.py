@@ -3,13 +3,16 @@ grasped 1.5 kg plate (40 x 150 x 150 mm, reaching 135 mm past the TCP): a 0.1 s 
 the part (15, -10, 10) N and (0.5, 0.5, 0.5) N m, then 1.4 s of watching. Stable = the TCP
 has come to rest (< 5 mm/s, < 0.05 rad/s over the last 0.3 s) and the part has not slipped.
 
-Measured in the simulated cell (2026-12, MuJoCo 4.0, 1 ms, defaults K = 2000 N/m, zeta = 1):
+Measured in the simulated cell (MuJoCo 4.0, 1 ms, defaults K = 2000 N/m, zeta = 1; run
+with `pytest -s` to print the scan):
 
-- translational virtual mass: stable at 0.3 kg, a sustained ~0.07 m/s oscillation at
-  0.25 kg and below. The boundary follows the virtual damping D = 2 zeta sqrt(K M): about
-  45-50 N s/m (K = 1000 N/m loses it between M = 0.5 and 0.3 kg; zeta = 0.7 between 1.0
-  and 0.5 kg). The default M = 10 kg (D = 283 N s/m) is 33x the lightest stable mass
-  and 5.8x its damping.
+- translational virtual mass: the lightest stable setting is 0.3-0.35 kg, with a sustained
+  0.07-0.08 m/s oscillation one step lighter (0.2-0.3 kg). The boundary moved by one scan
+  step between sim revisions (the gripper's finger end stops, 47b44c2, and the cell's
+  appliance work in progress), which is why the test scans for it instead of fixing it. It
+  follows the virtual damping D = 2 zeta sqrt(K M), about 45-53 N s/m: K = 1000 N/m loses
+  it between M = 1.0 and 0.6 kg, zeta = 0.7 between 0.6 and 0.5 kg. The default
+  M = 10 kg (D = 283 N s/m) is about 30x the lightest stable mass and 5x its damping.
 - rotation: stable down to 0.001 kg m^2 (the lightest tried) at zeta 0.7 and 1; the default
   1 kg m^2 is far from any boundary found.
 - documented range, all stable with the production safety limits: K 1000-5000 N/m,
@@ -30,8 +33,7 @@ from unsnap.control.cartesian_limiter import CartesianLimits
 from unsnap.control.defaults import DEFAULT_DAMPING_RATIO, DEFAULT_MASS, DEFAULT_STIFFNESS
 from unsnap.control.safety import SafetyConfig
 
-LIGHTEST_STABLE_MASS = 0.3  # [kg] at the default K and zeta (see the module docstring)
-UNSTABLE_MASS = 0.15  # [kg] clearly past the boundary
+SCAN_MASSES = (1.0, 0.6, 0.4, 0.35, 0.3, 0.2, 0.15)  # [kg], lightest last
 MARGIN = 10.0  # the default mass must be at least this many times the lightest stable one
 
 TRANSPARENT = SafetyConfig(
@@ -53,17 +55,20 @@ def test_defaults_are_stable_holding_a_part():
     assert r.peak_correction > 2e-3 and r.peak_rotation > 5e-4  # the push did move it
 
 
+@pytest.mark.slow
 def test_lightest_stable_setting_and_the_margin_of_the_defaults():
-    light = hold_and_disturb(
-        ArmControllerConfig(admittance=_adm(LIGHTEST_STABLE_MASS), safety=TRANSPARENT)
-    )
-    assert light.stable, light
-    lighter = hold_and_disturb(
-        ArmControllerConfig(admittance=_adm(UNSTABLE_MASS), safety=TRANSPARENT)
-    )
-    assert not lighter.stable, "the boundary moved: re-measure and update the docstring"
-    assert lighter.late_speed > 0.02  # a sustained oscillation, not a slow settle
-    assert DEFAULT_MASS[0] >= MARGIN * LIGHTEST_STABLE_MASS
+    lightest, first_unstable = None, None
+    for m in SCAN_MASSES:
+        r = hold_and_disturb(ArmControllerConfig(admittance=_adm(m), safety=TRANSPARENT))
+        if not r.stable:
+            first_unstable = (m, r)
+            break
+        lightest = m
+    print(f"lightest stable translational mass {lightest} kg; unstable at {first_unstable}")
+    assert lightest is not None, "unstable already at 1 kg: the defaults' margin is in doubt"
+    assert first_unstable is not None, "no boundary in the scan: extend SCAN_MASSES"
+    assert first_unstable[1].late_speed > 0.02  # a sustained oscillation, not a slow settle
+    assert DEFAULT_MASS[0] >= MARGIN * lightest
 
 
 @pytest.mark.parametrize(
