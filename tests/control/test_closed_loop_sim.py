@@ -186,5 +186,8 @@ def test_hybrid_mode_stays_near_k_times_penetration_and_under_the_limit():
 def test_the_guard_keeps_position_mode_under_the_limit_by_acting_first():
     forces, levels, _, loop = _push(ArmMode.POSITION, action=GuardAction.RETREAT)
     limit = loop.ctl.config.safety.wrench.force_limit
-    assert forces.max() < 0.8 * limit
+    assert forces.max() < limit  # the first-touch impact spike included (75 N measured)
     assert GuardLevel.BLOCK in levels and GuardLevel.OVERLOAD not in levels
+    # Held at the block level (60 %), where it stopped pushing: 61 N measured.
+    touch = int(np.argmax(forces > 2.0))
+    assert forces[touch + 50 :].max() < 0.7 * limit
