@@ -20,10 +20,9 @@ from unsnap.control.ik import DifferentialIK, IKConfig
 from unsnap.control.ik_mink import MinkIK
 from unsnap.control.kinematics import ArmKinematics, T_world_base_from_mount
 from unsnap.robots.sim.cell import CellConfig
-from unsnap.robots.sim.iiwa import home_configuration
 
 DT = 0.001
-Q_HOME = home_configuration()
+Q_HOME = np.array([0.0, -0.34, 0.0, -1.82, 0.0, 0.88, 0.0])  # the IK tests' start pose
 TARGETS = [
     ((0.10, 0.15, -0.10), (0.3, 0.0, 0.2)),
     ((-0.15, 0.10, 0.05), (0.0, -0.4, 0.0)),

@@ -18,15 +18,15 @@ from unsnap.control.kinematics import ArmKinematics, T_world_base_from_mount
 from unsnap.control.range_of_motion import RangeOfMotionMonitor
 from unsnap.errors import ConfigError
 from unsnap.robots.sim.cell import CellConfig
-from unsnap.robots.sim.iiwa import home_configuration
 
 DT = 0.001
-Q_HOME = home_configuration()
+# The start of every IK test: fixed here, not the cell's home pose (which others tune), so
+# the targets below stay reachable from it. The elbow is 16 deg from its limit: targets down
+# and back toward the base are out of reach with this orientation.
+Q_HOME = np.array([0.0, -0.34, 0.0, -1.82, 0.0, 0.88, 0.0])
 MOUNTS = {a.name: a for a in CellConfig().arms}
 
-# Reachable targets relative to the home TCP: translation [m] (world) and rotation [rad].
-# (The home pose has the elbow 16 deg from its limit: targets down and back toward the
-# base are out of reach with this orientation.)
+# Reachable targets relative to the TCP at Q_HOME: translation [m] (world), rotation [rad].
 REACHABLE = [
     ((0.10, 0.15, -0.10), (0.3, 0.0, 0.2)),
     ((-0.15, 0.10, 0.05), (0.0, -0.4, 0.0)),
