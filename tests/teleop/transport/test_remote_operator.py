@@ -95,6 +95,9 @@ def test_commands_for_the_other_arm_hold(rig):
     assert remote.act(view(0.0, arm="right")).T_world_target is None
     assert remote.hold_reason is HoldReason.OTHER_ARM
     assert remote.act(view(0.0, arm="left")).T_world_target is not None
+    # Waiting for the operator to follow an arm switch is not a link fault.
+    assert [e.kind for e in remote.events] == ["connected"]
+    assert remote.report()["held_for_stale_s"] == 0.0
 
 
 def test_an_operators_own_hold_passes_through(rig):

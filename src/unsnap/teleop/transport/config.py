@@ -123,11 +123,13 @@ class FreshnessConfig:
     max_age [s]: longest time since the last command arrived (receiver's monotonic clock).
     max_lag [s]: longest lag of a command's session time `t` behind the view being
         answered; it catches an operator that still sends but answers old views. It must
-        cover the operator's own tracking latency (about 0.1 s for the simulated operator).
+        cover the operator's own tracking latency (up to about 0.1 s for the simulated
+        operator: 60 ms latency plus a 30 Hz frame). The arm controller has its own,
+        tighter target watchdog on the same stamp (control.safety target_timeout).
     """
 
     max_age: float = 0.25
-    max_lag: float = 0.5
+    max_lag: float = 0.3
 
     def __post_init__(self) -> None:
         check_range(

@@ -18,14 +18,21 @@ class HoldReason(enum.Enum):
     NO_OPERATOR = "no hand command received yet"
     LOST = "hand-command stream lost"
     LAGGING = "hand commands answer views that are too old"
+    # Right after an arm switch, until the operator's commands name the new arm.
     OTHER_ARM = "hand commands are for another arm"
+
+    @property
+    def stale(self) -> bool:
+        """A fault of the stream (it was there and went bad), not a wait."""
+        return self in (HoldReason.LOST, HoldReason.LAGGING)
 
 
 @dataclass(frozen=True)
 class LinkEvent:
     """A change of the stream's state at session time `t` [s]: `connected` (the first fresh
-    command), `lost` (with the reason and the age [s] of the newest command then) or
-    `resumed`."""
+    command), `lost` (stale or gone: with the reason and the age [s] of the newest command
+    then) or `resumed`. Holds that are waits (no operator yet, the other arm's commands
+    after a switch) are not link events."""
 
     t: float
     kind: str
@@ -45,7 +52,7 @@ class CommandGate:
     config: FreshnessConfig = field(default_factory=FreshnessConfig)
     events: list[LinkEvent] = field(default_factory=list)
     reason: HoldReason | None = HoldReason.NO_OPERATOR
-    held_s: float = 0.0  # total session time spent holding for a stale stream [s]
+    held_s: float = 0.0  # total session time spent holding for a stale or lost stream [s]
     _grip: dict[str, bool] = field(default_factory=dict)
     _last_t: float | None = None
     _ever_fresh: bool = False
@@ -74,7 +81,7 @@ class CommandGate:
                 reason = HoldReason.OTHER_ARM
             else:
                 reason = None
-        if self._last_t is not None and self.reason is not None:
+        if self._last_t is not None and self.reason is not None and self.reason.stale:
             self.held_s += max(0.0, view.t - self._last_t)
         self._last_t = view.t
         self._log(view.t, reason, age)
@@ -88,10 +95,13 @@ class CommandGate:
 
     def _log(self, t: float, reason: HoldReason | None, age: float) -> None:
         prev, self.reason = self.reason, reason
-        if (prev is None) == (reason is None):
-            return
-        if reason is None:
-            self.events.append(LinkEvent(t, "resumed" if self._ever_fresh else "connected"))
+        if reason is None and not self._ever_fresh:
+            self.events.append(LinkEvent(t, "connected"))
             self._ever_fresh = True
-        else:
-            self.events.append(LinkEvent(t, "lost", reason.value, age))
+            return
+        was_bad = prev is not None and prev.stale
+        bad = reason is not None and reason.stale
+        if bad and not was_bad:
+            self.events.append(LinkEvent(t, "lost", reason.value if reason else "", age))
+        elif was_bad and not bad:
+            self.events.append(LinkEvent(t, "resumed"))

@@ -19,6 +19,7 @@ import numpy as np
 from unsnap.teleop.transport.bus import Bus
 from unsnap.teleop.transport.channels import Inbox, Received
 from unsnap.teleop.transport.config import TOPIC_HAND, FreshnessConfig, topic_key
+from unsnap.teleop.transport.errors import PeerUnreachableError
 from unsnap.teleop.transport.feed import ControllerFeed
 from unsnap.teleop.transport.freshness import CommandGate, HoldReason, LinkEvent
 from unsnap.teleop.transport.messages import HAND_COMMAND
@@ -35,6 +36,10 @@ class RemoteOperator:
     view_rate [Hz]: views published per second of session time.
     realtime: pace session time to the wall clock (a remote operator lives in real time);
         off only for tests that drive the clock themselves.
+    wait_first [s]: if given, the first `act` keeps publishing its view until an operator
+        answers, and raises `PeerUnreachableError` after this long; the session then starts
+        only once someone is linked (and with a view the session built itself, so the
+        operator's hand starts from where the grippers really are).
     """
 
     def __init__(
@@ -43,11 +48,13 @@ class RemoteOperator:
         *,
         namespace: str = "unsnap/cell0",
         freshness: FreshnessConfig | None = None,
-        view_rate: float = 50.0,
+        view_rate: float = 60.0,
         realtime: bool = True,
         clock: Callable[[], float] = time.monotonic,
+        wait_first: float | None = None,
     ):
         self._clock = clock
+        self._wait_first = wait_first
         self.feed = ControllerFeed(bus, namespace, view_rate=view_rate, clock=clock)
         self.commands: Inbox[HandCommand] = Inbox(
             bus, topic_key(namespace, TOPIC_HAND), HAND_COMMAND, clock=clock
@@ -59,6 +66,13 @@ class RemoteOperator:
         self.last_view: OperatorView | None = None
 
     def act(self, view: OperatorView) -> HandCommand:
+        if self._wait_first is not None:
+            timeout, self._wait_first = self._wait_first, None
+            if not self.wait_for_operator(view, timeout):
+                raise PeerUnreachableError(
+                    f"no operator sent hand commands on {self.commands.key} within "
+                    f"{timeout:g} s; start `unsnap operator` linked to this side"
+                )
         if self.pacer is not None:
             self.pacer.wait(view.t)
         self.last_view = view
@@ -78,8 +92,7 @@ class RemoteOperator:
 
     def wait_for_operator(self, view: OperatorView, timeout: float) -> bool:
         """Publish `view` until a fresh command arrives or `timeout` [s] passes; True if one
-        came. Call it before starting a session so that it does not start while nobody is
-        connected."""
+        came. (`wait_first` does this with the session's first view.)"""
         deadline = time.monotonic() + timeout
         while time.monotonic() < deadline:
             self.feed.publish_view(view, force=True)

@@ -1,0 +1,317 @@
+"""`unsnap operator` and `unsnap controller`: the two sides of a teleoperation session on two
+processes or machines, linked by zenoh. The command functions are registered on the main
+`unsnap` app; `python -m unsnap.teleop.transport_cli operator|controller` runs them alone.
+
+Exit codes: 0 the session succeeded (controller) / ended (operator); 1 the session failed;
+2 bad arguments; 3 the link could not be made or was lost.
+"""
+
+from __future__ import annotations
+
+import json
+import time
+from pathlib import Path
+from typing import TYPE_CHECKING, Annotated, Any
+
+import typer
+from rich.console import Console
+from rich.table import Table
+
+from unsnap.errors import ConfigError, UnsnapError
+
+if TYPE_CHECKING:
+    from unsnap.teleop.transport.config import LinkConfig
+
+EXIT_FAILED, EXIT_USAGE, EXIT_LINK = 1, 2, 3
+
+_listen_help = "Endpoint to accept the other side on, PROTO/HOST:PORT (repeat for several)."
+_connect_help = "Endpoint of the other side to connect to, PROTO/HOST:PORT (repeat)."
+
+
+def _link(
+    listen: list[str] | None, connect: list[str] | None, namespace: str, timeout: float
+) -> LinkConfig:
+    from unsnap.teleop.transport.config import LinkConfig
+
+    return LinkConfig(
+        listen=tuple(listen or ()),
+        connect=tuple(connect or ()),
+        namespace=namespace,
+        connect_timeout=timeout,
+    )
+
+
+def _fail(console: Console, e: Exception, code: int) -> typer.Exit:
+    console.print(f"[red]error:[/red] {e}")
+    return typer.Exit(code=code)
+
+
+def operator(
+    connect: Annotated[
+        list[str] | None, typer.Option("--connect", "-c", help=_connect_help)
+    ] = None,
+    listen: Annotated[list[str] | None, typer.Option("--listen", "-l", help=_listen_help)] = None,
+    namespace: Annotated[
+        str, typer.Option(help="Key prefix of the topics; the same on both sides.")
+    ] = "unsnap/cell0",
+    source: Annotated[
+        str, typer.Option(help="Where the hand comes from: sim (the simulated operator).")
+    ] = "sim",
+    seed: Annotated[int, typer.Option(help="Seed of the simulated operator.")] = 0,
+    connect_timeout: Annotated[
+        float, typer.Option(min=0.05, max=600.0, help="Seconds to keep trying --connect.")
+    ] = 5.0,
+    first_view_timeout: Annotated[
+        float, typer.Option(min=0.0, max=3600.0, help="Seconds to wait for the first view.")
+    ] = 30.0,
+    lost_timeout: Annotated[
+        float,
+        typer.Option(min=0.01, max=3600.0, help="Give up after this long without a view [s]."),
+    ] = 5.0,
+) -> None:
+    """Run the operator station: receive the controller's views, turn the operator's hand
+    into hand commands (target pose of the active gripper, grip) and send them back, until
+    the session ends.
+
+    With no endpoint given it connects to tcp/127.0.0.1:7447 (a controller on this machine).
+
+    Example: unsnap operator --connect tcp/192.168.1.20:7447 --seed 3
+    """
+    from unsnap.teleop.transport.bus import ZenohBus
+    from unsnap.teleop.transport.station import OperatorStation
+
+    err = Console(stderr=True)
+    if not connect and not listen:
+        connect = ["tcp/127.0.0.1:7447"]
+    try:
+        link = _link(listen, connect, namespace, connect_timeout)
+        src = _operator_source(source, seed)
+    except ConfigError as e:
+        raise _fail(err, e, EXIT_USAGE) from None
+    try:
+        bus = ZenohBus(link)
+    except UnsnapError as e:
+        raise _fail(err, e, EXIT_LINK) from None
+    err.print(f"operator station ({source}, seed {seed}) {link.describe()}")
+    try:
+        station = OperatorStation(bus, src, namespace=link.namespace)
+        rep = station.run(first_view_timeout=first_view_timeout, lost_timeout=lost_timeout)
+    except UnsnapError as e:
+        raise _fail(err, e, EXIT_LINK) from None
+    except KeyboardInterrupt:
+        rep = None
+    finally:
+        bus.close()
+    if rep is None:
+        err.print("stopped")
+        return
+    Console().print(
+        f"operator station ended: {rep.ended} (last phase {rep.last_phase!r}); "
+        f"{rep.views} views in, {rep.commands} commands out, {rep.rejected} rejected, "
+        f"{rep.duration_s:.1f} s"
+    )
+    if rep.ended == "controller lost":
+        raise typer.Exit(code=EXIT_LINK)
+
+
+def _operator_source(source: str, seed: int) -> Any:
+    if source == "sim":
+        from unsnap.teleop.operator import SimulatedOperator
+
+        return SimulatedOperator(seed=seed)
+    raise ConfigError(f"unknown operator source {source!r}; available: sim", field="source")
+
+
+def controller(
+    listen: Annotated[list[str] | None, typer.Option("--listen", "-l", help=_listen_help)] = None,
+    connect: Annotated[
+        list[str] | None, typer.Option("--connect", "-c", help=_connect_help)
+    ] = None,
+    namespace: Annotated[
+        str, typer.Option(help="Key prefix of the topics; the same on both sides.")
+    ] = "unsnap/cell0",
+    seed: Annotated[int, typer.Option(help="Seed of the simulation's sensor noise.")] = 0,
+    timeout: Annotated[
+        float, typer.Option(min=0.1, max=3600.0, help="Session time limit [s].")
+    ] = 40.0,
+    wait_operator: Annotated[
+        float,
+        typer.Option(min=0.0, max=3600.0, help="Seconds to wait for the operator before starting."),
+    ] = 30.0,
+    lost_timeout: Annotated[
+        float,
+        typer.Option(
+            min=0.1,
+            max=3600.0,
+            help="Stop the session (robot holding) after the operator is gone this long [s].",
+        ),
+    ] = 10.0,
+    max_age: Annotated[
+        float,
+        typer.Option(min=0.001, max=10.0, help="Hold when no command came for this long [s]."),
+    ] = 0.25,
+    max_lag: Annotated[
+        float,
+        typer.Option(
+            min=0.001, max=10.0, help="Hold when commands answer views older than this [s]."
+        ),
+    ] = 0.3,
+    view_rate: Annotated[
+        float, typer.Option(min=1.0, max=1000.0, help="Views sent per second of session time.")
+    ] = 60.0,
+    state_rate: Annotated[
+        float, typer.Option(min=0.1, max=1000.0, help="Robot-state messages per second.")
+    ] = 20.0,
+    connect_timeout: Annotated[
+        float, typer.Option(min=0.05, max=600.0, help="Seconds to keep trying --connect.")
+    ] = 5.0,
+    record: Annotated[
+        Path | None, typer.Option(help="Save the episode here (.npz + .json).")
+    ] = None,
+    json_out: Annotated[
+        Path | None, typer.Option("--json", help="Write the result and link report as JSON.")
+    ] = None,
+) -> None:
+    """Run the robot side: the simulated cell and the session, driven by the hand commands of
+    a remote `unsnap operator`. The robot holds whenever the hand stream is stale or lost and
+    follows again when it returns; the report lists every loss.
+
+    With no endpoint given it listens on tcp/0.0.0.0:7447.
+
+    Example: unsnap controller --listen tcp/0.0.0.0:7447 --record runs/ep0 --json runs/ep0.report.json
+    """
+    from unsnap.teleop.transport.bus import ZenohBus
+    from unsnap.teleop.transport.config import FreshnessConfig
+    from unsnap.teleop.transport.errors import PeerUnreachableError
+    from unsnap.teleop.transport.remote_operator import RemoteOperator
+
+    err = Console(stderr=True)
+    if not connect and not listen:
+        listen = ["tcp/0.0.0.0:7447"]
+    try:
+        link = _link(listen, connect, namespace, connect_timeout)
+        fresh = FreshnessConfig(max_age=max_age, max_lag=max_lag)
+    except ConfigError as e:
+        raise _fail(err, e, EXIT_USAGE) from None
+    try:
+        bus = ZenohBus(link)
+    except UnsnapError as e:
+        raise _fail(err, e, EXIT_LINK) from None
+    try:
+        remote = RemoteOperator(
+            bus,
+            namespace=link.namespace,
+            freshness=fresh,
+            view_rate=view_rate,
+            wait_first=wait_operator,
+        )
+        session = _build_session(remote, seed=seed, timeout=timeout, record=record is not None)
+        remote.feed.state_period = 1.0 / state_rate
+        remote.feed.attach(session.cell)
+        session.on_tick = _LinkWatch(remote, lost_timeout)
+        err.print(f"controller (seed {seed}) {link.describe()}; waiting for the operator")
+        result = session.run()
+        _announce_end(remote, session)
+    except KeyboardInterrupt:
+        bus.close()
+        err.print("stopped")
+        raise typer.Exit(code=EXIT_FAILED) from None
+    except PeerUnreachableError as e:
+        bus.close()
+        raise _fail(err, e, EXIT_LINK) from None
+    except UnsnapError as e:
+        bus.close()
+        raise _fail(err, e, EXIT_USAGE) from None
+    bus.close()
+    report: dict[str, Any] = {**result.summary(), "notes": result.notes, "link": remote.report()}
+    if record is not None and session.recorder is not None:
+        meta = {**session.record_meta(), **report}
+        report["episode"] = str(session.recorder.save(record, meta))
+    if json_out is not None:
+        json_out.parent.mkdir(parents=True, exist_ok=True)
+        json_out.write_text(json.dumps(report, indent=2, default=str))
+    _print_report(report)
+    if not result.success:
+        raise typer.Exit(code=EXIT_FAILED)
+
+
+def _build_session(remote: Any, *, seed: int, timeout: float, record: bool) -> Any:
+    from dataclasses import replace
+
+    from unsnap.teleop.build import build_session
+
+    session = build_session(seed=seed, operator=remote, record=record)
+    session.config = replace(session.config, timeout=timeout)
+    return session
+
+
+class _LinkWatch:
+    """Per session tick: copy the link's losses and recoveries into the session's notes, and
+    stop the session (e-stop: every arm holds) once the operator is gone `lost_timeout` [s]."""
+
+    def __init__(self, remote: Any, lost_timeout: float):
+        self.remote = remote
+        self.lost_timeout = lost_timeout
+        self._seen = 0
+        self._lost_at: float | None = None
+
+    def __call__(self, session: Any) -> None:
+        events = self.remote.events
+        for e in events[self._seen :]:
+            what = f"operator link {e.kind}" + (f": {e.reason}" if e.reason else "")
+            session.notes.append(f"t={e.t:.3f} s, phase {session.phase.value}: {what}")
+            self._lost_at = e.t if e.kind == "lost" else None
+        self._seen = len(events)
+        if self._lost_at is not None and session.t - self._lost_at > self.lost_timeout:
+            session.notes.append(
+                f"t={session.t:.3f} s: operator gone for {self.lost_timeout:g} s; session stopped "
+                "with the robot holding"
+            )
+            session.estop()
+            self._lost_at = None
+
+
+def _announce_end(remote: Any, session: Any) -> None:
+    """Send the final (terminal) view a few times so that the operator station stops."""
+    view = session.view()
+    for _ in range(3):
+        remote.feed.publish_view(view, force=True)
+        time.sleep(0.02)
+
+
+def _print_report(report: dict[str, Any]) -> None:
+    console = Console()
+    t = Table(title=f"session {'succeeded' if report['success'] else 'failed'}")
+    t.add_column("what")
+    t.add_column("value")
+    t.add_row("failure", str(report.get("failure_reason") or "-"))
+    t.add_row("duration [s]", f"{report['duration_s']:.2f}")
+    for tr in report["transitions"]:
+        t.add_row(f"  t={tr['t']:.2f} s", f"{tr['from']} -> {tr['to']} {tr['note']}")
+    link = report["link"]
+    rt = link["round_trip"]
+    if rt.get("n"):
+        t.add_row(
+            "view->command round trip [ms]",
+            f"median {rt['median_ms']:.2f}, p95 {rt['p95_ms']:.2f}, max {rt['max_ms']:.2f} (n={rt['n']})",
+        )
+    t.add_row(
+        "views sent / commands received", f"{link['views_sent']} / {link['commands_received']}"
+    )
+    t.add_row("held for a stale link [s]", f"{link['held_for_stale_s']:.2f}")
+    for e in link["events"]:
+        t.add_row(f"  link t={e['t']:.2f} s", f"{e['kind']} {e['reason']}")
+    if "episode" in report:
+        t.add_row("episode", report["episode"])
+    console.print(t)
+
+
+def main() -> None:
+    app = typer.Typer(add_completion=False, no_args_is_help=True)
+    app.command("operator")(operator)
+    app.command("controller")(controller)
+    app()
+
+
+if __name__ == "__main__":
+    main()
