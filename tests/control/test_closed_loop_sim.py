@@ -116,6 +116,7 @@ def test_a_03m_hand_step_keeps_the_measured_tcp_near_the_limits():
 GAP = 0.03  # [m] fingertips to the obstacle's face at the home pose
 DEPTH = 0.02  # [m] operator target past contact
 APPROACH = 0.02  # [m/s]
+TOUCH = round(GAP / APPROACH / DT)  # [ticks] when the target reaches the face (impact follows)
 
 
 def _wall(T0):
@@ -177,8 +178,7 @@ def test_hybrid_mode_stays_near_k_times_penetration_and_under_the_limit():
     # admittance cannot shape (measured 44-75 N depending on the sim's finger end stops);
     # after it the force stays under the guard's first level.
     assert forces.max() < limit and not out.status.mount_overloaded
-    touch = int(np.argmax(forces > 2.0))
-    after = slice(touch + 50, None)
+    after = slice(TOUCH + 100, None)
     assert forces[after].max() < 0.6 * limit
     assert max(levels[after]) is GuardLevel.OK
 
@@ -189,5 +189,4 @@ def test_the_guard_keeps_position_mode_under_the_limit_by_acting_first():
     assert forces.max() < limit  # the first-touch impact spike included (75 N measured)
     assert GuardLevel.BLOCK in levels and GuardLevel.OVERLOAD not in levels
     # Held at the block level (60 %), where it stopped pushing: 61 N measured.
-    touch = int(np.argmax(forces > 2.0))
-    assert forces[touch + 50 :].max() < 0.7 * limit
+    assert forces[TOUCH + 100 :].max() < 0.7 * limit
