@@ -57,17 +57,18 @@ def test_defaults_are_stable_holding_a_part():
 
 @pytest.mark.slow
 def test_lightest_stable_setting_and_the_margin_of_the_defaults():
-    lightest, first_unstable = None, None
+    lightest, first_unstable, stable_run = None, None, None
     for m in SCAN_MASSES:
         r = hold_and_disturb(ArmControllerConfig(admittance=_adm(m), safety=TRANSPARENT))
         if not r.stable:
             first_unstable = (m, r)
             break
-        lightest = m
+        lightest, stable_run = m, r
     print(f"lightest stable translational mass {lightest} kg; unstable at {first_unstable}")
-    assert lightest is not None, "unstable already at 1 kg: the defaults' margin is in doubt"
+    assert lightest is not None and stable_run is not None, "unstable already at 1 kg"
     assert first_unstable is not None, "no boundary in the scan: extend SCAN_MASSES"
-    assert first_unstable[1].late_speed > 0.02  # a sustained oscillation, not a slow settle
+    # A sustained oscillation, orders of magnitude above the settled neighbour.
+    assert first_unstable[1].late_speed > 100 * stable_run.late_speed
     assert DEFAULT_MASS[0] >= MARGIN * lightest
 
 
