@@ -110,3 +110,18 @@ def test_a_folder_of_episodes_and_dropping_failed_ones(tmp_path, two):
     assert s.episodes == 2
     s = export_episodes([two[0].parent], out=tmp_path / "ok", include_failed=False)
     assert s.episodes == 1 and s.successes == 1
+
+
+def test_units_missing_from_the_metadata_are_filled_by_naming_convention(tmp_path):
+    p = make_episode(tmp_path / "a")
+    export_episodes([p], out=tmp_path / "ds")
+    with h5py.File(tmp_path / "ds" / "demos.hdf5", "r") as f:
+        units = json.loads(f["data"].attrs["env_args"])["env_kwargs"]["units"]
+    assert units["obs/right/q"] == "rad"  # given by the recorder
+    assert units["obs/left/dq"] == "rad/s"  # inferred
+    assert units["obs/left/wrench_world"].startswith("N, N m")
+    assert units["action/left/T_world_cmd"].startswith("4x4 homogeneous transform")
+    assert (
+        "w, x, y, z" in units["truth/front_cover/pose"]
+        or units["truth/front_cover/pose"] == "m, wxyz"
+    )

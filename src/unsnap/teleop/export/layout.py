@@ -12,6 +12,30 @@ import numpy as np
 from unsnap.errors import ConfigError
 from unsnap.teleop.export.inputs import Source
 
+_UNITS_BY_LEAF = (
+    # (test on the last path element, unit): for series the recorder gave no unit.
+    (lambda leaf: leaf in ("q", "q_cmd"), "rad"),
+    (lambda leaf: leaf == "dq", "rad/s"),
+    (lambda leaf: "wrench" in leaf, "N, N m (force, torque)"),
+    (lambda leaf: "width" in leaf or leaf == "gripper_target", "m"),
+    (lambda leaf: leaf.startswith("T_"), "4x4 homogeneous transform, translation in m"),
+    (lambda leaf: leaf == "pose", "position m (3), quaternion w, x, y, z (4)"),
+    (lambda leaf: leaf == "grip_closed", "1 closed, 0 open"),
+    (lambda leaf: leaf == "phase", "index into the episode metadata's phases"),
+)
+
+
+def infer_unit(key: str) -> str:
+    """A unit for a series by the naming conventions of the session's recorder ("" if none
+    applies); used where the episode's metadata has no unit for the key."""
+    if key == "t":
+        return "s"
+    leaf = key.rsplit("/", 1)[-1]
+    for test, unit in _UNITS_BY_LEAF:
+        if test(leaf):
+            return unit
+    return ""
+
 
 def flat_name(key: str) -> str:
     """`obs/right/q` -> `right_q`: the key without its group, '/' replaced by '_'."""
@@ -79,7 +103,8 @@ class Layout:
     def of(cls, sources: list[Source], action_keys: list[str] | None = None) -> Layout:
         ep = sources[0].episode
         shapes = {k: tuple(v.shape[1:]) for k, v in ep.series.items()}
-        units = {str(k): str(v) for k, v in dict(ep.meta.get("units", {})).items()}
+        given = {str(k): str(v) for k, v in dict(ep.meta.get("units", {})).items()}
+        units = {k: given.get(k) or infer_unit(k) for k in shapes}
         keys = sorted(shapes)
         all_actions = [k for k in keys if k.startswith("action/")]
         if action_keys:
