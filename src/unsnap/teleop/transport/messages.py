@@ -108,32 +108,49 @@ def _phase_in(body: Mapping[str, Any], *, schema: str) -> Phase:
 
 
 def _candidates_out(cands: tuple[Candidate, ...], schema: str) -> list[dict[str, Any]]:
+    if not cands:
+        return []
+    # One array conversion and one finiteness check for all of them: views carry tens of
+    # candidates, 60 times a second.
+    poses = array_out(
+        [c.T_world_tcp for c in cands],
+        shape=(len(cands), 4, 4),
+        field="candidates.T_world_tcp",
+        schema=schema,
+    )
+    scalars = array_out(
+        [(c.quality, c.width) for c in cands],
+        shape=(len(cands), 2),
+        field="candidates.quality/width",
+        schema=schema,
+    )
     return [
-        {
-            "T_world_tcp": pose_out(
-                c.T_world_tcp, field=f"candidates[{i}].T_world_tcp", schema=schema
-            ),
-            "quality": number_out(c.quality, field=f"candidates[{i}].quality", schema=schema),
-            "width": number_out(c.width, field=f"candidates[{i}].width", schema=schema),
-        }
-        for i, c in enumerate(cands)
+        {"T_world_tcp": T, "quality": q, "width": w}
+        for T, (q, w) in zip(poses, scalars, strict=True)
     ]
 
 
 def _candidates_in(body: Mapping[str, Any], schema: str) -> tuple[Candidate, ...]:
-    out = []
-    for i, c in enumerate(list_in(body, "candidates", schema=schema)):
-        f = f"candidates[{i}]"
+    raw = list_in(body, "candidates", schema=schema)
+    if not raw:
+        return ()
+    for i, c in enumerate(raw):
         if not isinstance(c, Mapping):
-            raise MessageError("expected an object", schema=schema, field=f)
-        out.append(
-            Candidate(
-                T_world_tcp=pose_in(get(c, "T_world_tcp", schema=schema), field=f, schema=schema),
-                quality=number_in(c, "quality", schema=schema),
-                width=number_in(c, "width", schema=schema),
-            )
+            raise MessageError("expected an object", schema=schema, field=f"candidates[{i}]")
+    poses = array_in(
+        [get(c, "T_world_tcp", schema=schema) for c in raw],
+        shape=(len(raw), 4, 4),
+        field="candidates.T_world_tcp",
+        schema=schema,
+    )
+    return tuple(
+        Candidate(
+            T_world_tcp=poses[i],
+            quality=number_in(c, "quality", schema=schema),
+            width=number_in(c, "width", schema=schema),
         )
-    return tuple(out)
+        for i, c in enumerate(raw)
+    )
 
 
 def _arrows_out(arrows: tuple[Arrow, ...], schema: str) -> list[dict[str, Any]]:
