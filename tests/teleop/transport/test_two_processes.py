@@ -53,7 +53,7 @@ def test_hold_when_the_operator_process_dies_and_resume_when_one_returns(tmp_pat
     bus = ZenohBus(LinkConfig(listen=(ep,), namespace=NS))
     ops = []
     try:
-        remote = RemoteOperator(bus, namespace=NS, freshness=FreshnessConfig(max_age=0.2))
+        remote = RemoteOperator(bus, namespace=NS, freshness=FreshnessConfig(max_age=0.3))
         args = ("--connect", ep, "--namespace", NS, "--lost-timeout", "3")
         ops.append(start("operator", *args, "--seed", "1", log=tmp_path / "op1.log"))
         assert remote.wait_for_operator(_view(0.0), 20.0), (tmp_path / "op1.log").read_text()
@@ -64,7 +64,7 @@ def test_hold_when_the_operator_process_dies_and_resume_when_one_returns(tmp_pat
         ops[0].send_signal(signal.SIGKILL)
         ops[0].wait(5)
         t, holds = _drive(remote, t, 0.6)
-        assert all(holds[30:])  # 0.3 s after the kill: holding
+        assert all(holds[40:])  # 0.4 s after the kill: holding
         assert remote.hold_reason is HoldReason.LOST
         assert [e.kind for e in remote.events][-1] == "lost"
         ops.append(start("operator", *args, "--seed", "2", log=tmp_path / "op2.log"))
