@@ -19,8 +19,6 @@ from collections.abc import Mapping
 from dataclasses import dataclass, field
 from typing import Any
 
-import numpy as np
-
 from unsnap.geometry.se3 import F64
 from unsnap.robots.base import ArmState, GripperState
 from unsnap.teleop.phases import Failure, Phase
@@ -420,10 +418,3 @@ def phase_status(
 def affordances(view: OperatorView) -> Affordances:
     """The affordance part of a view."""
     return Affordances(view.t, view.active_arm, view.candidates, view.arrows, view.affordance_shown)
-
-
-def same_arrays(a: F64 | None, b: F64 | None) -> bool:
-    """Exact equality of two optional arrays (for change detection)."""
-    if a is None or b is None:
-        return a is b
-    return a.shape == b.shape and bool(np.array_equal(a, b))
