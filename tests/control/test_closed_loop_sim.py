@@ -49,14 +49,6 @@ def test_free_space_command_tracks_a_02_mps_target_exactly():
     assert tcp_err.max() < 0.012  # see the next test for what lags
 
 
-@pytest.mark.xfail(
-    strict=False,
-    reason=(
-        "SimArm's joint setpoint generator lags a moving goal by v^2 / (2 * 6 rad/s^2) "
-        "(no goal-velocity feed-forward): 7-11 mm at 0.2 m/s; with feed-forward 0.4 mm. "
-        "Passes once robots/sim tracks a moving goal."
-    ),
-)
 def test_free_space_tcp_tracking_error_at_02_mps_is_under_5mm():
     _, tcp_err, _ = _track()
     assert tcp_err.max() < 5e-3, f"{1e3 * tcp_err.max():.2f} mm"
@@ -96,14 +88,6 @@ def test_a_03m_hand_step_is_a_bounded_motion_of_the_real_arm():
     assert not out.status.range_of_motion_exceeded
 
 
-@pytest.mark.xfail(
-    strict=False,
-    reason=(
-        "SimArm's setpoint generator shapes each joint separately without goal-velocity "
-        "feed-forward; with it the setpoints stay at 0.250 m/s / 2.5 m/s^2 and the measured "
-        "TCP at 0.276 m/s / 2.8 m/s^2 (servo overshoot). Passes once robots/sim has it."
-    ),
-)
 def test_a_03m_hand_step_keeps_the_measured_tcp_near_the_limits():
     loop, _, _, _, v, a10, _ = _step_03m()
     lim = loop.ctl.config.safety.limits

@@ -12,10 +12,15 @@ from unsnap.affordance.directions import estimate_directions
 from unsnap.affordance.grasp_assembly import plan_assembly_grasps
 from unsnap.assembly.model import Assembly
 from unsnap.geometry.se3 import transform_inverse
+from unsnap.robots.hande_geometry import HANDE
 from unsnap.teleop.session import PartAffordance
 from unsnap.teleop.view import Arrow
 
 MIN_ARROW = 0.02  # [m] shortest arrow drawn and followed (a few mm of travel is invisible)
+# [m] grasps on the target part farther than this from the pull line are not offered: a
+# pinch far off the line through the hooks' centre turns the part in the fingers (the
+# pads' torsional friction holds ~2 N m, an off-centre pull makes tens).
+MAX_PULL_OFFSET = 0.15
 
 
 def part_affordances(
@@ -28,6 +33,16 @@ def part_affordances(
     for name in parts or tuple(assembly.parts):
         gs, T_world_part = plan_assembly_grasps(assembly, name)
         u = gs.unique()
+        if name == assembly.target and len(u):
+            d = report.direction
+            T_w = u.poses_in(T_world_part)
+            tcp = T_w[:, :3, 3] + HANDE.tcp_offset * T_w[:, :3, 2]
+            rel = tcp - d.pull_point_world
+            along = rel @ d.direction_world
+            off = np.linalg.norm(rel - np.outer(along, d.direction_world), axis=1)
+            near = off < MAX_PULL_OFFSET
+            if near.any():
+                u = u.take(np.flatnonzero(near))
         arrows: tuple[Arrow, ...] = ()
         peak = math.nan
         if name == assembly.target:

@@ -52,7 +52,7 @@ class OperatorConfig:
     follow_error: tuple[float, float] = (math.radians(6.0), math.radians(20.0))  # [rad] sd
     pull_speed: float = 0.04  # [m/s]
     pull_speed_variation: float = 0.2  # fraction
-    pull_overshoot: float = 0.06  # [m] further pull after the part is released
+    pull_overshoot: float = 0.02  # [m] further pull after the part is released
     max_pull: float = 0.25  # [m] give up extending the pull beyond this
     jump_rate: float = 0.05  # [1/s]
     jump_size: tuple[float, float] = (0.10, 0.20)  # [m]

@@ -31,6 +31,7 @@ class Failure(enum.Enum):
     SNAPFIT_DAMAGED = "snap-fit damaged"
     TIMEOUT = "timeout"
     ESTOP = "operator e-stop"
+    OPERATOR_LOST = "operator stream lost"
 
 
 @dataclass(frozen=True)

@@ -65,6 +65,7 @@ class PartAffordance:
     quality: F64
     arrows: tuple[Arrow, ...] = ()
     peak_force: float = math.nan
+    opening: F64 | None = None  # (n,) [m] jaw opening the candidate was checked at
 
 
 @dataclass(frozen=True)
@@ -78,7 +79,8 @@ class HookTruth:
 class _GraspStage(enum.Enum):
     PREGRASP = "pregrasp"
     INSERT = "insert"
-    CLOSE = "close"
+    CLOSE = "close"  # closing with the gripper's lowest force until both fingers touch
+    SQUEEZE = "squeeze"  # then squeezing with the grip force
     SETTLE = "settle"
 
 
@@ -89,7 +91,7 @@ class _Grasp:
     T_world_tcp: F64
     stage: _GraspStage = _GraspStage.PREGRASP
     t_stage: float = 0.0
-    T_tcp_part: F64 | None = None  # reference for the slip monitor, taken after settling
+    T_part_tcp: F64 | None = None  # where the grasp sits on the part, after settling
 
 
 @dataclass
@@ -109,6 +111,7 @@ class SessionResult:
     deviation_t: F64  # (k,) [s]
     deviation: F64  # (k,) ||p - p0|| + 2 acos|q.q0| of the fixation part [m + rad]
     wall_time: float  # [s]
+    peak_force_by_phase: dict[str, float] = field(default_factory=dict)  # "arm/phase" -> [N]
     episode: Path | None = None
     notes: list[str] = field(default_factory=list)
 
@@ -124,6 +127,7 @@ class SessionResult:
             "peak_mount_force_N": self.peak_mount_force,
             "peak_mount_torque_Nm": self.peak_mount_torque,
             "peak_hook_force_N": self.peak_hook_force,
+            "peak_force_by_phase_N": self.peak_force_by_phase,
             "max_deviation": float(self.deviation.max()) if self.deviation.size else 0.0,
             "final_deviation": float(self.deviation[-1]) if self.deviation.size else 0.0,
             "transitions": [
@@ -172,6 +176,14 @@ class Session:
         dt = self.steps_per_tick * cell.timestep
 
         base = controller or ArmControllerConfig()
+        if controller is None:
+            # The controller's guard protects the same rating the monitor enforces.
+            wrench = replace(
+                base.safety.wrench,
+                force_limit=cfg.monitors.mount_force_limit,
+                torque_limit=cfg.monitors.mount_torque_limit,
+            )
+            base = replace(base, safety=replace(base.safety, wrench=wrench))
         self.controllers: dict[str, ArmController] = {}
         self._meas_kin: dict[str, ArmKinematics] = {}
         self.compensation: dict[str, ToolLoadCompensation] = {}
@@ -211,6 +223,7 @@ class Session:
         self._dev_t: list[float] = []
         self._dev: list[float] = []
         self.peak_force = dict.fromkeys(arm_names, 0.0)
+        self.peak_by_phase: dict[tuple[str, str], float] = {}
         self.peak_torque = dict.fromkeys(arm_names, 0.0)
         self.peak_hook = math.nan if hook_truth is None else 0.0
         self.last_hand: HandCommand | None = None
@@ -219,6 +232,7 @@ class Session:
         self._T_part0 = {p: cell.T_world_body(a.body) for p, a in affordances.items()}
         for name in arm_names:
             st = cell.arms[name].read_state()
+            self._meas_kin[name].update(st.q)  # so view() is right before the first tick
             self.controllers[name].reset(st)
             self._hold_T[name] = self.controllers[name].T_world_cmd.copy()
         if cfg.reachable_only:
@@ -264,6 +278,10 @@ class Session:
         """Operator e-stop: every arm holds, the session ends as failed (reason ESTOP)."""
         self._estop = True
 
+    def abort(self, reason: Failure, note: str = "") -> None:
+        """End the session now as failed for `reason` (e.g. OPERATOR_LOST from a transport)."""
+        self.log.fail(self.t, reason, note)
+
     def _relative_pose(self, part: str) -> F64:
         """The target part's pose in the fixation part's frame (its seat), ground truth."""
         body = self.affordances[part].body if part in self.affordances else part
@@ -286,6 +304,12 @@ class Session:
     def _part_for(self, arm: str) -> str:
         c = self.config
         return c.fixation_part if (c.dual_arm and arm == c.fixation_arm) else c.target_part
+
+    def _T_part_tcp(self, arm: str, body: str) -> F64:
+        """Ground truth: the TCP of `arm` in the frame of `body`."""
+        return transform_inverse(self.cell.T_world_body(body)) @ self.cell.T_world_site(
+            f"{arm}/tcp"
+        )
 
     def _tcp(self, arm: str) -> F64:
         """Measured TCP pose from the controller's own kinematics of the measured joints."""
@@ -320,9 +344,18 @@ class Session:
 
     # ------------------------------------------------------------------ phase logic
 
-    def _start_grasp(self, arm: str, T_world_tcp: F64, how: str) -> None:
+    def _start_grasp(self, arm: str, T_world_tcp: F64, how: str, index: int | None = None) -> None:
         part = self._part_for(arm)
-        self._grasp = _Grasp(arm, part, T_world_tcp.copy(), t_stage=self.t)
+        T = T_world_tcp.copy()
+        if index is not None:
+            # Stop a little short of the planned depth: a margin from the surface behind.
+            T[:3, 3] -= self.config.insert_backoff * T[:3, 2]
+            a = self.affordances[part]
+            if a.opening is not None:
+                # Pre-shape: open only as wide as the planner checked, before moving in.
+                g = self.cell.grippers[arm]
+                g.move(float(a.opening[index]) + 0.004, g.max_speed, g.min_force)
+        self._grasp = _Grasp(arm, part, T, t_stage=self.t)
         self._attempts += 1
         dst = (
             Phase.FIXATION_GRASP
@@ -332,7 +365,8 @@ class Session:
         self.log.go(self.t, dst, f"{arm} -> {part} ({how})")
         if how == "hand":  # no alignment: close where the hand is
             self._grasp.stage = _GraspStage.CLOSE
-            self.cell.grippers[arm].move(0.0, self.config.grip_speed, self.config.grip_force)
+            g = self.cell.grippers[arm]
+            g.move(0.0, self.config.grip_speed, g.min_force)
 
     def _approach(self, hand: HandCommand, T_target: F64 | None) -> None:
         c = self.config
@@ -355,7 +389,9 @@ class Session:
             if self._in_reach_index != sel.index:
                 self._in_reach_since, self._in_reach_index = self.t, sel.index
             if self.t - (self._in_reach_since or self.t) >= c.snap_dwell:
-                self._start_grasp(arm, sel.T_world_gripper @ T_FLANGE_TCP, f"candidate {sel.index}")
+                self._start_grasp(
+                    arm, sel.T_world_gripper @ T_FLANGE_TCP, f"candidate {sel.index}", sel.index
+                )
         elif hand.grip_closed and T_target is not None:
             self._start_grasp(arm, self.controllers[arm].T_world_cmd, "hand")
 
@@ -389,7 +425,7 @@ class Session:
                     g.stage, g.t_stage = _GraspStage.INSERT, now
                 else:
                     g.stage, g.t_stage = _GraspStage.CLOSE, now
-                    gripper.move(0.0, c.grip_speed, c.grip_force)
+                    gripper.move(0.0, c.grip_speed, gripper.min_force)
             elif now - g.t_stage > c.align_timeout:
                 self._grasp_failed(
                     f"could not align ({ep * 1000:.1f} mm, {math.degrees(er):.1f} deg)"
@@ -398,16 +434,19 @@ class Session:
             st = gripper.read_state()
             if not st.moving and now - g.t_stage > 0.1:
                 if st.object_detected and st.width > 0.0005:
-                    g.stage, g.t_stage = _GraspStage.SETTLE, now
+                    # Both fingers touch: only now the full grip force, so an off-centre
+                    # first contact never pushes the part (and the mount) hard.
+                    g.stage, g.t_stage = _GraspStage.SQUEEZE, now
+                    gripper.move(0.0, c.grip_speed, c.grip_force)
                 else:
                     self._grasp_failed("closed on nothing")
             elif now - g.t_stage > 2.0:
                 self._grasp_failed("gripper did not stop")
+        elif g.stage is _GraspStage.SQUEEZE and now - g.t_stage > 0.15:
+            g.stage, g.t_stage = _GraspStage.SETTLE, now
         elif g.stage is _GraspStage.SETTLE and now - g.t_stage >= c.monitors.settle_time:
             body = self.affordances[g.part].body
-            g.T_tcp_part = transform_inverse(
-                self.cell.T_world_site(f"{g.arm}/tcp")
-            ) @ self.cell.T_world_body(body)
+            g.T_part_tcp = self._T_part_tcp(g.arm, body)
             self._held[g.arm] = g
             self._grasp = None
             if self.phase is Phase.FIXATION_GRASP:
@@ -465,6 +504,9 @@ class Session:
         if self._released_at is None and moved > c.release_distance and hooks_free:
             self._released_at = self.t
             self.log.go(self.t, Phase.RELEASED, f"{c.target_part} off by {moved * 1000:.0f} mm")
+            # The part is free: nothing left to comply with. Hold it rigidly (a compliant
+            # arm carrying a swinging cover only invites oscillation).
+            self.controllers[c.disassembly_arm].set_mode(ArmMode.POSITION)
         if self._released_at is not None and self.t - self._released_at >= c.done_after_release:
             self.log.go(self.t, Phase.DONE)
 
@@ -484,6 +526,8 @@ class Session:
             f = float(np.linalg.norm(load[:3]))
             tq = float(np.linalg.norm(load[3:]))
             self.peak_force[name] = max(self.peak_force[name], f)
+            key = (name, self.phase.value)
+            self.peak_by_phase[key] = max(self.peak_by_phase.get(key, 0.0), f)
             self.peak_torque[name] = max(self.peak_torque[name], tq)
             if f > m.mount_force_limit or tq > m.mount_torque_limit:
                 self.log.fail(
@@ -496,14 +540,13 @@ class Session:
                 )
                 return
         for name, g in self._held.items():
-            if g.T_tcp_part is None:
+            if g.T_part_tcp is None:
                 continue
-            body = self.affordances[g.part].body
-            T_now = transform_inverse(
-                self.cell.T_world_site(f"{name}/tcp")
-            ) @ self.cell.T_world_body(body)
-            d = float(np.linalg.norm(T_now[:3, 3] - g.T_tcp_part[:3, 3]))
-            a = quat_angle(matrix_to_quat(T_now[:3, :3]), matrix_to_quat(g.T_tcp_part[:3, :3]))
+            # Slip is measured at the grasp: how far the TCP has moved over the part's
+            # surface, and how far the part has turned in the fingers.
+            T_now = self._T_part_tcp(name, self.affordances[g.part].body)
+            d = float(np.linalg.norm(T_now[:3, 3] - g.T_part_tcp[:3, 3]))
+            a = quat_angle(matrix_to_quat(T_now[:3, :3]), matrix_to_quat(g.T_part_tcp[:3, :3]))
             if d > m.slip_distance or a > m.slip_angle:
                 self.log.fail(
                     now,
@@ -661,6 +704,7 @@ class Session:
             deviation_t=np.array(self._dev_t),
             deviation=np.array(self._dev),
             wall_time=wall_time,
+            peak_force_by_phase={f"{a}/{p}": v for (a, p), v in self.peak_by_phase.items()},
             notes=list(self.notes),
         )
 

@@ -22,8 +22,10 @@ class MonitorConfig:
 
     slip_distance: float = 0.015
     slip_angle: float = math.radians(10.0)
-    mount_force_limit: float = 100.0
-    mount_torque_limit: float = 10.0
+    # The mount's rating: a Hand-E on an ISO 50 coupling with a wrist F/T sensor (the
+    # 3D-printed or light mounts of teleoperation cells are often weaker).
+    mount_force_limit: float = 150.0
+    mount_torque_limit: float = 25.0
     settle_time: float = 0.5
 
     def __post_init__(self) -> None:
@@ -84,13 +86,14 @@ class SessionConfig:
     timeout: float = 40.0
     snap_dwell: float = 0.25  # [s] a candidate stays in reach this long before the snap
     pregrasp_distance: float = 0.05  # [m] back along the approach before moving in
+    insert_backoff: float = 0.002  # [m] stop this short of the planned grasp depth
     align_tolerance: tuple[float, float] = (0.003, math.radians(3.0))  # [m], [rad]
     align_timeout: float = 4.0  # [s]
     grip_force: float = 100.0  # [N]
     grip_speed: float = 0.08  # [m/s]
     grasp_attempts: int = 3
     release_distance: float = 0.03  # [m] the part is off when this far from its seat
-    done_after_release: float = 1.0  # [s]
+    done_after_release: float = 0.5  # [s]
     selection: SelectionConfig = field(default_factory=SelectionConfig)
     monitors: MonitorConfig = field(default_factory=MonitorConfig)
     record_period: float = 0.02  # [s]

@@ -65,3 +65,28 @@ def builtin_appliance() -> tuple[tuple[BodySpec, ...], tuple[WeldSpec, ...]]:
 
     asm = load_builtin()
     return appliance_bodies(asm), appliance_welds(asm)
+
+
+def attach_snapfits(cell, assembly: Assembly, **law_kwargs: float):  # type: ignore[no-untyped-def]
+    """Hold the appliance's parts together with the snap-fit force law instead of welds:
+    the stand-in welds are switched off and one `SnapFitForces` per (hook part, catch part)
+    pair steps with the cell. Returns the list of force laws (ground truth of the hooks)."""
+    from unsnap.robots.sim.snapfits import SnapFitForces
+
+    laws = []
+    for w in appliance_welds(assembly):
+        cell.set_weld_active(w.name, False)
+    for hook_part, catch_part in sorted({(m.hook_part, m.catch_part) for m in assembly.mates}):
+        sf = SnapFitForces.from_assembly(
+            cell.model,
+            cell.data,
+            assembly,
+            hook_body=hook_part,
+            catch_body=catch_part,
+            hook_part=hook_part,
+            catch_part=catch_part,
+            **law_kwargs,
+        )
+        cell.add_step_hook(sf)
+        laws.append(sf)
+    return laws

@@ -53,6 +53,9 @@ class GeomSpec:
     faces: np.ndarray | None = None
     rgba: tuple[float, float, float, float] = (0.7, 0.7, 0.7, 1.0)
     friction: tuple[float, float, float] = (0.6, 0.005, 0.0001)
+    # Stiff contacts: thin parts squeezed by a gripper must not sink through the pads.
+    solref: tuple[float, float] = (0.004, 1.0)
+    solimp: tuple[float, ...] = (0.95, 0.99, 0.001, 0.5, 2.0)
 
 
 @dataclass(frozen=True)
@@ -178,6 +181,8 @@ def _add_geom(body: mujoco.MjsBody, spec: mujoco.MjSpec, name: str, g: GeomSpec)
         contype=WORLD_BIT,
         conaffinity=0xFFFF,
         condim=4,
+        solref=list(g.solref),
+        solimp=list(g.solimp),
     )
     if g.kind == "box":
         body.add_geom(type=mujoco.mjtGeom.mjGEOM_BOX, size=list(g.size), **kw)

@@ -180,6 +180,7 @@ def yaw_quat(yaw: float) -> tuple[float, float, float, float]:
 
 
 def home_configuration() -> F64:
-    """Ready pose: with the base 0.75 m in front of the appliance, the TCP is 0.45 m ahead of
-    the base and 0.6 m above the table, pointing 45 deg down toward the work area."""
-    return np.array([0.0, -0.34, 0.0, -1.82, 0.0, 0.88, 0.0])
+    """Ready pose: with the base 0.75 m in front of the appliance, the TCP is 0.5 m ahead of
+    the base and 0.75 m above the table, pointing 30 deg down toward the work area, with
+    the elbow at -88 deg (well inside its 120 deg limit both ways)."""
+    return np.array([0.0, -0.2833, 0.0, -1.5421, 0.0, 0.8336, 0.0])

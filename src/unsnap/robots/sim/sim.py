@@ -36,7 +36,11 @@ StepHook = Callable[["SimCell"], None]
 # servo's tracking lag never pushes the measured speed over the limit.
 SPEED_MARGIN = 0.92
 SQUEEZE_MARGIN = 1.5  # the closing setpoint runs 1.5 x (force / kp) past the target
-JOINT_ACCEL = 6.0  # [rad/s^2] setpoint acceleration limit (smooth starts and stops)
+# [rad/s^2] setpoint acceleration limit. 6 rad/s^2 made the setpoint a slow rate limiter
+# that destabilised the admittance loop against the snap-fitted cover; 30 does not.
+JOINT_ACCEL = 30.0
+# [s] successive goals closer in time than this are a stream: their velocity is fed forward
+GOAL_STREAM_GAP = 0.02
 
 
 def _ids(model: mujoco.MjModel, kind: mujoco.mjtObj, names: list[str]) -> np.ndarray:
@@ -78,6 +82,7 @@ class SimArm(Robot):
         self._connected = True
         self._block: _SetpointBlock | None = None
         self._sl = slice(0, 7)
+        self._t_goal = -1.0
 
     # The setpoint state lives in the cell's shared block (one vectorised update per step).
     @property
@@ -139,6 +144,8 @@ class SimArm(Robot):
                 "expected 7 joint positions" if req.shape != (7,) else "non-finite joint command"
             )
             held = self.setpoint.copy()
+            assert self._block is not None
+            self._block.vgoal[self._sl] = 0.0
             self.goal = held
             return JointCommandResult(
                 requested=req,
@@ -149,6 +156,15 @@ class SimArm(Robot):
             )
         sent = np.clip(req, self._limits.lower, self._limits.upper)
         clipped = sent != req
+        assert self._block is not None
+        now = float(self._cell.data.time)
+        dtg = now - self._t_goal
+        if 0.0 < dtg <= GOAL_STREAM_GAP:
+            vg = np.clip((sent - self.goal) / dtg, -self._vmax, self._vmax)
+        else:
+            vg = np.zeros(7)
+        self._block.vgoal[self._sl] = vg
+        self._t_goal = now
         self.goal = sent
         step = self._vmax * self._cell.model.opt.timestep
         rate_limited = bool(np.any(np.abs(sent - self.setpoint) > step))
@@ -178,20 +194,24 @@ class SimArm(Robot):
         q = self.joint_positions()
         assert self._block is not None
         b, sl = self._block, self._sl
-        b.goal[sl], b.sp[sl], b.v[sl] = q, q, 0.0
+        b.goal[sl], b.sp[sl], b.v[sl], b.vgoal[sl] = q, q, 0.0, 0.0
+        self._t_goal = -1.0
         self._cell.data.ctrl[self._act] = q
 
 
 class _SetpointBlock:
     """Rate- and acceleration-limited joint setpoints of all arms, advanced in one go.
 
-    Per joint: the setpoint velocity moves toward the fastest speed from which it can still
-    stop at the goal (sqrt(2 a |e|)), capped at the speed limit, changing by at most a dt.
+    Per joint: the setpoint velocity moves toward the goal's own velocity (estimated from
+    successive commands, so a streamed trajectory is followed without lag) plus the fastest
+    speed from which it can still stop at the goal (sqrt(2 a |e|)), capped at the speed
+    limit, changing by at most a dt per step.
     """
 
     def __init__(self, arms: list[SimArm], data: mujoco.MjData):
         n = 7 * len(arms)
         self.goal, self.sp, self.v = np.zeros(n), np.zeros(n), np.zeros(n)
+        self.vgoal = np.zeros(n)
         self.vmax = np.concatenate([a._vmax for a in arms])
         self.ff = np.concatenate([a._ff for a in arms])
         self.act = np.concatenate([a._act for a in arms])
@@ -204,11 +224,14 @@ class _SetpointBlock:
         if not self.moving:
             return
         e = self.goal - self.sp
-        v_des = np.copysign(np.minimum(self.vmax, np.sqrt((2.0 * JOINT_ACCEL) * np.abs(e))), e)
+        ae = np.abs(e)
+        brake = np.minimum(np.sqrt((2.0 * JOINT_ACCEL) * ae), ae / dt)
+        v_des = np.clip(self.vgoal + np.copysign(brake, e), -self.vmax, self.vmax)
         dv_max = JOINT_ACCEL * dt
         v = self.v + np.clip(v_des - self.v, -dv_max, dv_max)
         step = v * dt
-        arrive = np.abs(step) >= np.abs(e)
+        # Arrive (and stop) only at a goal that is itself at rest.
+        arrive = (np.abs(step) >= ae) & (self.vgoal == 0.0)
         self.sp[:] = np.where(arrive, self.goal, self.sp + step)
         self.v[:] = np.where(arrive, 0.0, v)
         self.data.ctrl[self.act] = self.sp + self.ff * self.v

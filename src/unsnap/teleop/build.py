@@ -1,0 +1,85 @@
+"""Assemble a ready-to-run simulated session: the cell with the appliance held by its
+snap-fits, the affordance computed from the assembly's geometry, a seeded operator."""
+
+from __future__ import annotations
+
+from functools import lru_cache
+
+from unsnap.assembly.model import Assembly
+from unsnap.robots.sim.appliance import appliance_bodies, appliance_welds, attach_snapfits
+from unsnap.robots.sim.cell import CellConfig
+from unsnap.robots.sim.sim import SimCell
+from unsnap.teleop.affordances import part_affordances
+from unsnap.teleop.operator import OperatorConfig, SimulatedOperator
+from unsnap.teleop.recorder import EpisodeRecorder
+from unsnap.teleop.session import HookTruth, PartAffordance, Session
+from unsnap.teleop.session_config import SessionConfig
+
+# The snap-fit law's penalty springs: softer and better damped than the law's own default
+# (0.3 m / (n dt^2), about 6e4 N/m here), which rang against the grippers' contacts in
+# the closed teleoperation loop; the peak forces come from the hook mechanics, not these.
+SNAPFIT_LAW: dict[str, float] = {"stiffness": 20000.0, "damping_ratio": 1.0}
+
+
+@lru_cache(maxsize=4)
+def _affordances(assembly: Assembly) -> dict[str, PartAffordance]:
+    return part_affordances(assembly)
+
+
+@lru_cache(maxsize=4)
+def _bodies(assembly: Assembly):  # type: ignore[no-untyped-def]
+    return appliance_bodies(assembly), appliance_welds(assembly)
+
+
+@lru_cache(maxsize=1)
+def _builtin() -> Assembly:
+    from unsnap.assembly.builtin import load_builtin
+
+    return load_builtin()
+
+
+def build_session(
+    config: SessionConfig | None = None,
+    *,
+    seed: int = 0,
+    assembly: Assembly | None = None,
+    operator: object | None = None,
+    operator_config: OperatorConfig | None = None,
+    record: bool = False,
+    snapfits: bool = True,
+    snapfit_law: dict[str, float] | None = None,
+) -> Session:
+    """A session on a fresh simulated cell. The same seed gives the same operator and
+    the same sensor noise."""
+    asm = assembly or _builtin()
+    cfg = config or SessionConfig(fixation_part=_fixation_part(asm), target_part=asm.target)
+    bodies, welds = _bodies(asm)
+    cell = SimCell(CellConfig(bodies=bodies, welds=welds, seed=seed))
+    law = dict(SNAPFIT_LAW if snapfit_law is None else snapfit_law)
+    laws = attach_snapfits(cell, asm, **law) if snapfits else []
+
+    def hook_truth() -> HookTruth:
+        states: dict[str, str] = {}
+        forces: dict[str, float] = {}
+        for law in laws:
+            for r in law.readings():
+                states[r.mate] = str(r.state.value)
+                forces[r.mate] = float((r.force_world @ r.force_world) ** 0.5)
+        return HookTruth(states, forces)
+
+    op = operator if operator is not None else SimulatedOperator(operator_config, seed=seed)
+    recorder = EpisodeRecorder(period=cfg.record_period) if record else None
+    return Session(
+        cell,
+        op,  # type: ignore[arg-type]
+        dict(_affordances(asm)),
+        cfg,
+        hook_truth=hook_truth if laws else None,
+        recorder=recorder,
+        seed=seed,
+    )
+
+
+def _fixation_part(asm: Assembly) -> str:
+    others = [p for p in asm.parts if p != asm.target]
+    return others[0]
