@@ -1,4 +1,4 @@
-"""Smoke tests of the `unsnap` command: help, and the README's main command."""
+"""Smoke tests of the `unsnap` command: help of every command, and the README's main command."""
 
 import re
 import shlex
@@ -6,36 +6,46 @@ import subprocess
 import sys
 from pathlib import Path
 
+import pytest
 from typer.testing import CliRunner
 
 from unsnap.cli import _mount_subapps, app
 
 runner = CliRunner()
 README = Path(__file__).resolve().parents[1] / "README.md"
+COMMANDS = ("demo", "cell", "view", "operator", "controller", "export", "record-camera")
 
 
 def test_help_lists_commands():
     _mount_subapps()
     r = runner.invoke(app, ["--help"])
     assert r.exit_code == 0, r.output
-    for cmd in ("demo", "cell"):
+    for cmd in COMMANDS:
         assert cmd in r.output
 
 
-def test_demo_headless_reports_both_arms_and_the_appliance():
-    r = runner.invoke(app, ["demo", "--headless", "--seconds", "1"])
+@pytest.mark.parametrize("cmd", [*COMMANDS, "affordance directions", "affordance grasps"])
+def test_every_command_has_help_with_an_example(cmd):
+    _mount_subapps()
+    r = runner.invoke(app, [*cmd.split(), "--help"])
     assert r.exit_code == 0, r.output
-    assert "left" in r.output and "right" in r.output
-    assert "housing" in r.output and "real time" in r.output
+    assert "Example" in r.output or "example" in r.output
 
 
-def test_demo_rejects_out_of_range_duration():
-    r = runner.invoke(app, ["demo", "--seconds", "-1"])
-    assert r.exit_code != 0
-    assert "seconds" in r.output
+def test_demo_rejects_an_unknown_method_naming_the_choices():
+    r = runner.invoke(app, ["demo", "--headless", "--method", "magic"])
+    assert r.exit_code == 2
+    assert "proposed" in r.output and "baseline" in r.output
 
 
-def test_readme_main_command_runs():
+def test_cell_lists_both_arms_and_the_appliance():
+    r = runner.invoke(app, ["cell"])
+    assert r.exit_code == 0, r.output
+    assert "left" in r.output and "right" in r.output and "front_cover" in r.output
+
+
+@pytest.mark.slow
+def test_readme_main_command_runs_a_whole_disassembly():
     text = README.read_text()
     m = re.search(r"<!-- main-command -->\n```\n(.+)\n```", text)
     assert m, "README has no main command"
@@ -44,7 +54,7 @@ def test_readme_main_command_runs():
     args = shlex.split(unsnap_part)
     assert args[0].endswith("unsnap")
     out = subprocess.run(
-        [sys.executable, "-m", "unsnap.cli", *args[1:]], capture_output=True, text=True, timeout=300
+        [sys.executable, "-m", "unsnap.cli", *args[1:]], capture_output=True, text=True, timeout=600
     )
-    assert out.returncode == 0, out.stderr
-    assert "simulated" in out.stdout
+    assert out.returncode == 0, out.stdout + out.stderr
+    assert "SUCCESS" in out.stdout and "part released" in out.stdout

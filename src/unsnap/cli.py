@@ -4,7 +4,9 @@
 from __future__ import annotations
 
 import importlib
-import time
+import math
+from pathlib import Path
+from typing import Any
 
 import typer
 from rich.console import Console
@@ -18,81 +20,158 @@ app = typer.Typer(
 )
 console = Console()
 
-# Sub-apps owned by other modules, mounted when their module is present.
-_SUBAPPS = {
-    "affordance": ("unsnap.affordance.cli", "Grasp candidates and disassembly directions."),
-}
-_COMMANDS: dict[str, str] = {}
+# (module, attribute, command name or None for a sub-app merged at the top level)
+_SUBAPPS = (
+    ("unsnap.affordance.cli", "app", "affordance"),
+    ("unsnap.perception.cli", "app", None),
+)
+_COMMANDS = (
+    ("unsnap.affordance.grasp_cli", "grasps", "affordance:grasps"),
+    ("unsnap.viz.cli", "view", "view"),
+    ("unsnap.teleop.transport_cli", "operator", "operator"),
+    ("unsnap.teleop.transport_cli", "controller", "controller"),
+    ("unsnap.teleop.export_cli", "export", "export"),
+    ("unsnap.experiments.cli", "experiment", "experiment"),
+)
+_mounted = False
+
+
+def _load(module: str, attr: str) -> Any:
+    try:
+        return getattr(importlib.import_module(module), attr)
+    except ModuleNotFoundError as e:
+        if e.name and module.startswith(e.name):
+            return None
+        raise
+    except AttributeError:
+        return None
 
 
 def _mount_subapps() -> None:
-    for name, (module, help_text) in _SUBAPPS.items():
-        try:
-            mod = importlib.import_module(module)
-        except ModuleNotFoundError as e:
-            if e.name != module:
-                raise
+    global _mounted
+    if _mounted:
+        return
+    _mounted = True
+    subs = {}
+    for module, attr, name in _SUBAPPS:
+        sub = _load(module, attr)
+        if sub is None:
             continue
-        app.add_typer(mod.app, name=name, help=help_text)
+        subs[name] = sub
+    for module, attr, name in _COMMANDS:
+        fn = _load(module, attr)
+        if fn is None:
+            continue
+        if name.startswith("affordance:") and "affordance" in subs:
+            subs["affordance"].command(name.split(":", 1)[1])(fn)
+        else:
+            app.command(name)(fn)
+    for name, sub in subs.items():
+        if name is None:
+            app.add_typer(sub)
+        else:
+            app.add_typer(sub, name=name)
+
+
+METHODS = {
+    "proposed": (True, True, True),
+    "comparison": (False, True, True),
+    "baseline": (False, True, False),
+}
 
 
 @app.command()
 def demo(
-    headless: bool = typer.Option(True, help="Run without the browser viewer."),
-    seconds: float = typer.Option(3.0, min=0.5, max=120.0, help="Simulated time [s]."),
-    seed: int = typer.Option(0, help="Seed of the simulation's sensor noise."),
+    headless: bool = typer.Option(False, "--headless", help="Run without the browser viewer."),
+    method: str = typer.Option(
+        "proposed",
+        help="proposed (dual arm, hybrid), comparison (single arm, hybrid) or baseline (single arm, position).",
+    ),
+    seed: int = typer.Option(0, help="Seed of the simulated operator and the sensor noise."),
+    timeout: float = typer.Option(
+        30.0, min=1.0, max=600.0, help="Give up after this much simulated time [s]."
+    ),
+    record: Path | None = typer.Option(
+        None, help="Write the run as an episode (.npz + .json) here."
+    ),
+    port: int = typer.Option(8080, help="Viewer port (loopback)."),
+    linger: float = typer.Option(
+        5.0, min=0.0, help="Keep the viewer up this long after the end [s]."
+    ),
 ) -> None:
-    """Run the simulated work cell and report what happened.
+    """Simulate one teleoperated disassembly of the built-in condenser unit's cover.
 
-    Example: unsnap demo --headless --seconds 3
+    A seeded simulated operator drives the cell through fixation, grasp, pull and release;
+    the viewer (unless --headless) shows it live in the browser.
+
+    Example: unsnap demo --headless --seed 3
     """
-    import numpy as np
+    import time
 
-    from unsnap.robots.sim.cell import CellConfig
-    from unsnap.robots.sim.sim import SimCell
+    from unsnap.errors import UnsnapError
+    from unsnap.teleop.build import build_session
+    from unsnap.teleop.session_config import SessionConfig
 
-    cell = SimCell(CellConfig(seed=seed))
+    if method not in METHODS:
+        console.print(f"[red]error:[/] --method {method!r}: use one of {', '.join(METHODS)}")
+        raise typer.Exit(2)
+    dual, aff, hybrid = METHODS[method]
+    try:
+        cfg = SessionConfig(dual_arm=dual, affordance=aff, hybrid=hybrid, timeout=timeout)
+        session = build_session(cfg, seed=seed, record=record is not None)
+    except UnsnapError as e:
+        console.print(f"[red]error:[/] {e}")
+        raise typer.Exit(2) from None
+    viewer = None
+    if not headless:
+        from unsnap.assembly.builtin import load_builtin
+        from unsnap.teleop.viewer_bridge import SessionViewer
+        from unsnap.viz.sources import hooks_from_assembly
+        from unsnap.viz.viewer import Viewer
+
+        asm = load_builtin()
+        viewer = Viewer(
+            session.cell.model, hooks=hooks_from_assembly(asm), translucent=(asm.target,), port=port
+        )
+        console.print(f"viewer: [bold]{viewer.url}[/]")
+        SessionViewer(session, viewer).attach()
     console.print(
-        f"[bold]unsnap[/] simulated cell: {cell.model.nbody - 1} bodies, {cell.model.nv} DoF, "
-        f"timestep {cell.timestep * 1000:g} ms, arms {', '.join(cell.arms)}"
+        f"[bold]unsnap demo[/]: method {cfg.method}, seed {seed}; "
+        f"{len(session.affordances[cfg.fixation_part].quality)} fixation and "
+        f"{len(session.affordances[cfg.target_part].quality)} cover grasp candidates in reach"
     )
-    # A short scripted motion: both arms swing toward the appliance, grippers close.
-    targets = {}
-    for name, arm in cell.arms.items():
-        q = arm.read_state().q
-        targets[name] = q + np.radians([10.0, 15.0, 0.0, 10.0, 0.0, -10.0, 30.0])
-        arm.send_joint_command(targets[name])
-    n = round(seconds / cell.timestep)
-    t0 = time.perf_counter()
-    cell.step(n // 2)
-    for g in cell.grippers.values():
-        g.close(speed=0.1, force=40.0)
-    cell.step(n - n // 2)
-    wall = time.perf_counter() - t0
-
-    table = Table(title=f"after {cell.t:.2f} s simulated ({cell.t / wall:.1f}x real time)")
-    for col in ("arm", "joint error [deg]", "TCP position [m]", "mount force [N]", "gripper [mm]"):
-        table.add_column(col)
-    for name, arm in cell.arms.items():
-        s = arm.read_state()
-        tcp = cell.T_world_site(arm.tcp_site)[:3, 3]
-        gs = cell.grippers[name].read_state()
-        table.add_row(
-            name,
-            f"{np.degrees(np.abs(s.q - targets[name])).max():.3f}",
-            np.array2string(tcp, precision=3),
-            f"{np.linalg.norm(s.wrench_mount[:3]):.1f}",
-            f"{gs.width * 1000:.1f}",
-        )
-    console.print(table)
-    for body in ("housing", "cover"):
-        try:
-            p, q = cell.body_pose(body)
-        except KeyError:
-            continue
-        console.print(
-            f"{body}: position {np.array2string(p, precision=4)} m, quat {np.array2string(q, precision=4)}"
-        )
+    result = session.run()
+    if record is not None and session.recorder is not None:
+        path = session.recorder.save(record, {**session.record_meta(), **result.summary()})
+        console.print(f"episode written to {path}")
+    t = Table(
+        title=f"{cfg.method}: {'SUCCESS' if result.success else 'FAILED'} after {result.duration:.2f} s simulated "
+        f"({result.duration / max(result.wall_time, 1e-9):.1f}x real time)"
+    )
+    t.add_column("t [s]", justify="right")
+    t.add_column("phase")
+    t.add_column("note")
+    for tr in result.phase_log.transitions:
+        t.add_row(f"{tr.t:.2f}", tr.dst.value, tr.note)
+    console.print(t)
+    m = Table(title="measured")
+    m.add_column("quantity")
+    m.add_column("value", justify="right")
+    if result.failure is not None:
+        m.add_row("failure", result.failure.value)
+    if math.isfinite(result.disassembly_time):
+        m.add_row("disassembly time [s]", f"{result.disassembly_time:.2f}")
+    for arm, f in result.peak_mount_force.items():
+        m.add_row(f"peak mount force, {arm} [N]", f"{f:.1f}")
+    if math.isfinite(result.peak_hook_force):
+        m.add_row("peak snap-fit force [N]", f"{result.peak_hook_force:.1f}")
+    if result.deviation.size:
+        m.add_row("housing pose deviation, max [m + rad]", f"{result.deviation.max():.4f}")
+    console.print(m)
+    if viewer is not None:
+        time.sleep(linger)
+        viewer.close()
+    raise typer.Exit(0 if result.success else 1)
 
 
 @app.command()
@@ -124,8 +203,9 @@ def cell(
     b = Table(title="free bodies")
     b.add_column("body")
     b.add_column("mass [kg]")
+    b.add_column("collision boxes")
     for spec in c.config.bodies:
-        b.add_row(spec.name, f"{c.model.body(spec.name).mass[0]:.2f}")
+        b.add_row(spec.name, f"{c.model.body(spec.name).mass[0]:.2f}", str(len(spec.geoms)))
     console.print(b)
 
 

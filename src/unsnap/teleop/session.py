@@ -639,11 +639,10 @@ class Session:
             self._record(now, states, wrenches, commands, hand)
         self.cell.step(self.steps_per_tick)
         self._monitor(commands)
-        if self.recorder is None or self.recorder.due(now):
+        if not self._dev_t or now - self._dev_t[-1] >= c.record_period - 1e-9:
             p, q = self.cell.body_pose(self.affordances[c.fixation_part].body)
-            if not self._dev_t or now - self._dev_t[-1] >= c.record_period - 1e-9:
-                self._dev_t.append(now)
-                self._dev.append(pose_deviation(self._p0, self._q0, p, q))
+            self._dev_t.append(now)
+            self._dev.append(pose_deviation(self._p0, self._q0, p, q))
         if self.on_tick is not None:
             self.on_tick(self)
 

@@ -34,7 +34,7 @@ StepHook = Callable[["SimCell"], None]
 
 # The setpoint generator runs the joints at most this fraction of the rated speed, so the
 # servo's tracking lag never pushes the measured speed over the limit.
-SPEED_MARGIN = 0.92
+SPEED_MARGIN = 0.88
 SQUEEZE_MARGIN = 1.5  # the closing setpoint runs 1.5 x (force / kp) past the target
 # [rad/s^2] setpoint acceleration limit. 6 rad/s^2 made the setpoint a slow rate limiter
 # that destabilised the admittance loop against the snap-fitted cover; 30 does not.
