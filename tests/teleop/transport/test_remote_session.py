@@ -94,9 +94,9 @@ def test_session_through_zenoh_and_operator_killed_mid_pull(tmp_path):
     p = ep_data.series["obs/right/T_world_tcp"][:, :3, 3]
     hold = t > lost[-1]["t"] + 0.2
     drift = np.linalg.norm(p[hold] - p[hold][0], axis=1).max() if hold.sum() >= 5 else 0.0
-    if drift >= 0.005:
-        # Not the link's doing: the session holds the target, the HYBRID loop moves.
-        pytest.xfail(
-            f"the right TCP moved {drift * 1000:.1f} mm while the target was held "
-            f"(session ended: {report['failure_reason']})"
-        )
+    # (When the physics ended the session first, e.g. the guard retreating from an overload,
+    # the arm was commanded to move: the stand-still check applies to a held session only.)
+    assert report["failure"] != "estop" or drift < 0.005, (
+        f"the right TCP moved {drift * 1000:.1f} mm while the target was held "
+        f"(session ended: {report['failure_reason']})"
+    )
