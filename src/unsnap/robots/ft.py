@@ -34,7 +34,10 @@ class ToolLoadCompensation:
         """(6,) the tool's weight as a wrench on the flange, in the sensor frame."""
         R = np.asarray(R_world_sensor, dtype=float)
         f = R.T @ (self.mass * GRAVITY)
-        return np.concatenate([f, np.cross(self.com, f)])
+        cx, cy, cz = self.com
+        fx, fy, fz = f
+        # com x f, written out: np.cross costs ~50 us here, this ~2 us
+        return np.array([fx, fy, fz, cy * fz - cz * fy, cz * fx - cx * fz, cx * fy - cy * fx])
 
     def compensate(self, wrench_mount: ArrayLike, R_world_sensor: ArrayLike) -> F64:
         return (
