@@ -1,0 +1,35 @@
+"""An experiment end to end: run every trial, then write the tables and the plots."""
+
+from __future__ import annotations
+
+from collections.abc import Callable
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Any
+
+from unsnap.experiments.plots import write_plots
+from unsnap.experiments.report import write_tables
+from unsnap.experiments.runner import ExperimentConfig, run_experiment
+from unsnap.experiments.trial import TrialRecord
+
+
+@dataclass(frozen=True)
+class ExperimentOutput:
+    records: list[TrialRecord]
+    summaries: list[dict[str, Any]]
+    paths: list[Path]
+
+
+def run_and_write(
+    config: ExperimentConfig,
+    out: Path,
+    *,
+    command: str | None = None,
+    on_result: Callable[[TrialRecord], None] | None = None,
+) -> ExperimentOutput:
+    """Run `config` and write results.json/.csv, summary.md/.csv/.json and the PNG plots
+    into `out`."""
+    records = run_experiment(config, on_result=on_result)
+    summaries, paths = write_tables(out, config, records, command=command)
+    paths += write_plots(out, summaries, records, fiducial=config.fiducial is not None)
+    return ExperimentOutput(records, summaries, paths)
