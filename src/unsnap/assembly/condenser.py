@@ -180,7 +180,9 @@ def condenser_cover(params: Mapping[str, Any], ctx: GeneratorContext) -> trimesh
         _aabb([-xo, -g - t, zb], [-W / 2 - g, fd, zt]),  # left (-x) flange
         _aabb([-xo, -g - t, H + g], [xo, fd, zt]),  # top flange
     ]
-    lip = check_range(p["lip_depth"], field="generator.params.lip_depth", low=0.0, high=0.1, unit="m")
+    lip = check_range(
+        p["lip_depth"], field="generator.params.lip_depth", low=0.0, high=0.1, unit="m"
+    )
     if lip > 0:
         pieces.append(_aabb([-xo, -g - t - lip, H + g], [xo, -g - t, zt]))  # pull lip
     cover = trimesh.boolean.union(pieces, engine="manifold")
