@@ -13,7 +13,16 @@ from unsnap.cli import _mount_subapps, app
 
 runner = CliRunner()
 README = Path(__file__).resolve().parents[1] / "README.md"
-COMMANDS = ("demo", "cell", "view", "operator", "controller", "export", "record-camera", "experiment")
+COMMANDS = (
+    "demo",
+    "cell",
+    "view",
+    "operator",
+    "controller",
+    "export",
+    "record-camera",
+    "experiment",
+)
 
 
 def test_help_lists_commands():

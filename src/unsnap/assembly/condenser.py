@@ -180,11 +180,11 @@ def condenser_cover(params: Mapping[str, Any], ctx: GeneratorContext) -> trimesh
         _aabb([-xo, -g - t, zb], [-W / 2 - g, fd, zt]),  # left (-x) flange
         _aabb([-xo, -g - t, H + g], [xo, fd, zt]),  # top flange
     ]
-    lip = check_range(
+    lip_depth = check_range(
         p["lip_depth"], field="generator.params.lip_depth", low=0.0, high=0.1, unit="m"
     )
-    if lip > 0:
-        pieces.append(_aabb([-xo, -g - t - lip, H + g], [xo, -g - t, zt]))  # pull lip
+    if lip_depth > 0:
+        pieces.append(_aabb([-xo, -g - t - lip_depth, H + g], [xo, -g - t, zt]))  # pull lip
     cover = trimesh.boolean.union(pieces, engine="manifold")
     cover = trimesh.boolean.difference(
         [cover, _cyl_y(fx, fz, fr, -g - t - 0.01, -g + 0.01)], engine="manifold"

@@ -4,6 +4,7 @@ snap-fits, the affordance computed from the assembly's geometry, a seeded operat
 from __future__ import annotations
 
 from functools import lru_cache
+from typing import Any
 
 from unsnap.assembly.model import Assembly
 from unsnap.robots.sim.appliance import appliance_bodies, appliance_welds, attach_snapfits
@@ -27,7 +28,7 @@ def _affordances(assembly: Assembly) -> dict[str, PartAffordance]:
 
 
 @lru_cache(maxsize=4)
-def _bodies(assembly: Assembly):  # type: ignore[no-untyped-def]
+def _bodies(assembly: Assembly) -> tuple[Any, Any]:
     return appliance_bodies(assembly), appliance_welds(assembly)
 
 

@@ -9,6 +9,7 @@ force law (`snapfits.py`), not through contact with their lips.
 from __future__ import annotations
 
 from functools import lru_cache
+from typing import Any
 
 from unsnap.assembly.model import Assembly
 from unsnap.geometry.se3 import matrix_to_quat, transform_inverse
@@ -17,6 +18,10 @@ from unsnap.robots.sim.cell import BodySpec, GeomSpec, WeldSpec
 
 PART_COLOURS = ((0.82, 0.83, 0.80, 1.0), (0.93, 0.93, 0.90, 0.55), (0.6, 0.7, 0.8, 1.0))
 PART_FRICTION = (0.5, 0.005, 0.0001)
+
+
+def _quat4(q: Any) -> tuple[float, float, float, float]:
+    return (float(q[0]), float(q[1]), float(q[2]), float(q[3]))
 
 
 def appliance_bodies(assembly: Assembly) -> tuple[BodySpec, ...]:
@@ -33,7 +38,7 @@ def appliance_bodies(assembly: Assembly) -> tuple[BodySpec, ...]:
             GeomSpec(
                 "box",
                 tuple(map(float, h)),
-                pos=tuple(map(float, c)),
+                pos=(float(c[0]), float(c[1]), float(c[2])),
                 rgba=rgba,
                 friction=PART_FRICTION,
             )
@@ -44,8 +49,8 @@ def appliance_bodies(assembly: Assembly) -> tuple[BodySpec, ...]:
             BodySpec(
                 name=name,
                 mass=part.mass,
-                pos=tuple(map(float, T[:3, 3])),
-                quat=tuple(map(float, matrix_to_quat(T[:3, :3]))),
+                pos=(float(T[0, 3]), float(T[1, 3]), float(T[2, 3])),
+                quat=_quat4(matrix_to_quat(T[:3, :3])),
                 geoms=geoms,
             )
         )
@@ -67,7 +72,7 @@ def builtin_appliance() -> tuple[tuple[BodySpec, ...], tuple[WeldSpec, ...]]:
     return appliance_bodies(asm), appliance_welds(asm)
 
 
-def attach_snapfits(cell, assembly: Assembly, **law_kwargs: float):  # type: ignore[no-untyped-def]
+def attach_snapfits(cell: Any, assembly: Assembly, **law_kwargs: Any) -> list[Any]:
     """Hold the appliance's parts together with the snap-fit force law instead of welds:
     the stand-in welds are switched off and one `SnapFitForces` per (hook part, catch part)
     pair steps with the cell. Returns the list of force laws (ground truth of the hooks)."""
