@@ -1,0 +1,248 @@
+"""`unsnap teleop`: live teleoperation of the simulated cell from a camera (or a recorded
+camera sequence), with the browser viewer by default.
+
+The session is paced to the wall clock (a human hand drives it); a finite recording that
+runs out, or a camera that fails, ends the session as "operator stream lost".
+"""
+
+from __future__ import annotations
+
+import math
+import time
+from collections.abc import Callable
+from dataclasses import replace
+from pathlib import Path
+from typing import TYPE_CHECKING, Any
+
+import typer
+
+from unsnap.errors import ConfigError, UnsnapError
+from unsnap.teleop.phases import Failure, Phase
+
+if TYPE_CHECKING:  # heavy (MuJoCo, MediaPipe's deps): imported when the command runs
+    from unsnap.perception.camera import CameraSource
+    from unsnap.teleop.camera_operator import CameraOperator
+    from unsnap.teleop.session import Session, SessionResult
+
+EXIT_SUCCESS = 0
+EXIT_FAILED = 1  # the session ran and failed (timeout, e-stop, overload, stream lost, ...)
+EXIT_USAGE = 2  # bad option, camera or calibration unusable, backend not available
+
+FIRST_FRAME_TIMEOUT_S = 15.0
+"""Give up when the camera delivers no tracked frame this long after starting [s]."""
+VIEWER_LINGER_S = 3.0
+"""Keep the viewer up this long after the session ends, so its last state can be seen [s]."""
+_MAX_SLEEP_S = 0.05
+
+_LIVE_KINDS = ("realsense", "orbbec", "webcam")
+_HARDWARE = {"robot": ("sim", "iiwa"), "gripper": ("sim", "hande")}
+
+
+def open_teleop_camera(spec: str) -> CameraSource:
+    """The camera for `--camera`: ``realsense[:SERIAL]``, ``orbbec``, ``webcam[:N|:VIDEO]``,
+    or a folder written by `unsnap record-camera` (optionally as ``recorded:DIR``), which
+    is played back at its recorded pace."""
+    from unsnap.perception.sources import open_camera
+    from unsnap.perception.sources.recorded import RecordedCamera
+
+    kind = spec.partition(":")[0].strip().lower()
+    if kind in _LIVE_KINDS:
+        return open_camera(spec)
+    folder = Path(spec.removeprefix("recorded:"))
+    if folder.is_dir():
+        return RecordedCamera(folder, realtime=True)
+    raise ConfigError(
+        f"{spec!r} is neither realsense, orbbec, webcam[:N] nor a recording folder",
+        field="--camera",
+    )
+
+
+def run_realtime(
+    session: Session,
+    operator: CameraOperator,
+    *,
+    clock: Callable[[], float] = time.monotonic,
+    max_wall_s: float = math.inf,
+) -> SessionResult:
+    """Tick `session` until it ends, never ahead of the wall clock (it may fall behind when
+    the simulation is slower than real time: then it runs flat out). Ends the session as
+    OPERATOR_LOST when the camera stream ends (unless the part is already released and the
+    session is about to finish), and as ESTOP on Ctrl-C or after `max_wall_s` [s]."""
+    wall0 = clock()
+    t0 = session.t
+    try:
+        while not session.phase.terminal:
+            session.tick()
+            if operator.ended and session.phase not in (Phase.RELEASED, Phase.DONE, Phase.FAILED):
+                why = (
+                    f"the camera failed: {operator.error}"
+                    if operator.error is not None
+                    else "the camera stream ended (end of the recording)"
+                )
+                session.abort(Failure.OPERATOR_LOST, why)
+            elapsed = clock() - wall0
+            if elapsed > max_wall_s:
+                session.abort(Failure.ESTOP, f"stopped after {max_wall_s:g} s wall time")
+            ahead = (session.t - t0) - elapsed
+            if ahead > 0.002:
+                time.sleep(min(ahead, _MAX_SLEEP_S))
+    except KeyboardInterrupt:
+        session.abort(Failure.ESTOP, "interrupted (Ctrl-C)")
+    return session.result(clock() - wall0)
+
+
+def camera_session_viewer(session: Session, viewer: Any, operator: CameraOperator) -> Any:
+    """A `SessionViewer` whose frames also carry the camera image with the landmarks and
+    the hand's 3D keypoints."""
+    from unsnap.teleop.viewer_bridge import SessionViewer
+    from unsnap.viz.frame import CameraView, HandView
+
+    class CameraSessionViewer(SessionViewer):
+        _seq = -1
+        _camera: CameraView | None = None
+
+        def frame(self) -> Any:
+            f = super().frame()
+            snap = operator.snapshot
+            if snap is None:
+                return f
+            if snap.seq != self._seq:  # a new object only for a new image (the viewer
+                self._seq = snap.seq  # re-sends the image on identity change)
+                self._camera = CameraView(snap.color, snap.landmarks_uv)
+            hand = f.hand or HandView()
+            hand = replace(hand, landmarks_world=snap.keypoints_world, grip=snap.grip)
+            return replace(f, camera=self._camera, hand=hand)
+
+    return CameraSessionViewer(session, viewer)
+
+
+def _report(result: SessionResult, operator: CameraOperator, echo: Callable[[str], None]) -> None:
+    verdict = "SUCCESS" if result.success else "FAILED"
+    speed = result.duration / max(result.wall_time, 1e-9)
+    echo(
+        f"{result.method}: {verdict} after {result.duration:.2f} s session time "
+        f"({speed:.2f}x real time)"
+    )
+    for tr in result.phase_log.transitions:
+        echo(f"  {tr.t:7.2f} s  {tr.dst.value:<22} {tr.note}")
+    if result.failure is not None:
+        echo(f"failure: {result.failure.name.lower()} ({result.failure.value})")
+    proc = sorted(operator.process_seconds)
+    med = f"{proc[len(proc) // 2] * 1000:.1f} ms" if proc else "n/a"
+    echo(f"camera: {operator.frames} frames tracked, {med} per frame (median)")
+    for arm, f in result.peak_mount_force.items():
+        echo(f"peak mount force, {arm}: {f:.1f} N")
+
+
+def teleop(
+    camera: str = typer.Option(
+        ...,
+        help="realsense | orbbec | webcam[:N] | DIR (a sequence from unsnap record-camera)",
+    ),
+    calibration: Path | None = typer.Option(
+        None,
+        help="T_world_cam YAML from `unsnap calibrate`; default: a camera on the operator's "
+        "side of the cell looking at it (see teleop/camera_operator.py).",
+    ),
+    method: str = typer.Option(
+        "proposed",
+        help="proposed (dual arm, hybrid), comparison (single arm, hybrid) or baseline "
+        "(single arm, position).",
+    ),
+    headless: bool = typer.Option(False, "--headless", help="Run without the browser viewer."),
+    port: int = typer.Option(8080, help="Viewer port (loopback)."),
+    seed: int = typer.Option(0, help="Seed of the simulated cell's sensor noise."),
+    timeout: float = typer.Option(
+        120.0, min=1.0, max=3600.0, help="Give up after this much session time, in seconds."
+    ),
+    robot: str = typer.Option(
+        "sim", help="Arm backend: sim (iiwa is not wired into the session yet)."
+    ),
+    gripper: str = typer.Option(
+        "sim", help="Gripper backend: sim (hande is not wired into the session yet)."
+    ),
+) -> None:
+    """Teleoperate the simulated cell with your hand in front of an RGB-D camera.
+
+    The hand tracker turns each frame into a hand pose in the world (T_world_cam).
+    The session clutches hand motion onto the active gripper, fixation arm first.
+    Grasps snap to the candidates in reach; a lost hand makes the arm hold still.
+    A recording folder plays at its recorded pace; its end ends the session.
+
+    Exit status: 0 the part came off; 1 the session failed (timeout, e-stop,
+    overload, camera stream ended); 2 a usage error (option, camera, calibration).
+
+    Example: unsnap teleop --camera orbbec --calibration calib/camera.yaml
+
+    Example (recorded): unsnap teleop --camera runs/cam01 --headless --timeout 30
+    """
+    from unsnap.cli import METHODS
+    from unsnap.teleop.build import build_session
+    from unsnap.teleop.camera_operator import CameraOperator
+    from unsnap.teleop.session_config import SessionConfig
+
+    def fail(message: str) -> typer.Exit:
+        typer.echo(f"error: {message}", err=True)
+        return typer.Exit(EXIT_USAGE)
+
+    for name, value in (("robot", robot), ("gripper", gripper)):
+        allowed = _HARDWARE[name]
+        if value not in allowed:
+            raise fail(f"--{name} {value!r}: use one of {', '.join(allowed)}")
+        if value != "sim":
+            raise fail(
+                f"--{name} {value}: the hardware cell (src/unsnap/robots/cell_config.py, "
+                "build_backends for iiwa over FRI and Hand-E over Modbus) is not wired into "
+                "the teleoperation session yet; the session drives the simulated cell only. "
+                "Use --robot sim --gripper sim."
+            )
+    if method not in METHODS:
+        raise fail(f"--method {method!r}: use one of {', '.join(METHODS)}")
+    dual, aff, hybrid = METHODS[method]
+    try:
+        cam = open_teleop_camera(camera)
+        operator = CameraOperator(cam, calibration=calibration)
+        cfg = SessionConfig(dual_arm=dual, affordance=aff, hybrid=hybrid, timeout=timeout)
+        session = build_session(cfg, seed=seed, operator=operator)
+    except UnsnapError as e:
+        raise fail(str(e)) from None
+
+    viewer = bridge = None
+    try:
+        try:
+            operator.start()
+        except UnsnapError as e:
+            raise fail(f"camera {camera!r}: {e}") from None
+        if not operator.wait_first_frame(FIRST_FRAME_TIMEOUT_S):
+            why = f": {operator.error}" if operator.error is not None else ""
+            raise fail(f"camera {camera!r} gave no frame within {FIRST_FRAME_TIMEOUT_S:g} s{why}")
+        if not headless:
+            from unsnap.assembly.builtin import load_builtin
+            from unsnap.viz.sources import hooks_from_assembly
+            from unsnap.viz.viewer import Viewer
+
+            asm = load_builtin()
+            viewer = Viewer(
+                session.cell.model,
+                hooks=hooks_from_assembly(asm),
+                translucent=(asm.target,),
+                port=port,
+            )
+            typer.echo(f"viewer: {viewer.url}")
+            bridge = camera_session_viewer(session, viewer, operator)
+            bridge.attach()
+        typer.echo(
+            f"unsnap teleop: method {cfg.method}, camera {camera}, "
+            f"T_world_cam from {calibration or 'the default pose'}; show your hand"
+        )
+        result = run_realtime(session, operator)
+        _report(result, operator, typer.echo)
+        if viewer is not None and bridge is not None:
+            # Frames go at the viewer's rate, so the last tick may not be among them.
+            viewer.submit(bridge.frame())
+            time.sleep(VIEWER_LINGER_S)
+    finally:
+        operator.close()
+        if viewer is not None:
+            viewer.close()
+    raise typer.Exit(EXIT_SUCCESS if result.success else EXIT_FAILED)
