@@ -22,6 +22,7 @@ COMMANDS = (
     "export",
     "record-camera",
     "experiment",
+    "teleop",
 )
 
 

@@ -32,6 +32,7 @@ _COMMANDS = (
     ("unsnap.teleop.transport_cli", "controller", "controller"),
     ("unsnap.teleop.export_cli", "export", "export"),
     ("unsnap.experiments.cli", "experiment", "experiment"),
+    ("unsnap.teleop.teleop_cli", "teleop", "teleop"),
 )
 _mounted = False
 
@@ -89,14 +90,14 @@ def demo(
     ),
     seed: int = typer.Option(0, help="Seed of the simulated operator and the sensor noise."),
     timeout: float = typer.Option(
-        30.0, min=1.0, max=600.0, help="Give up after this much simulated time [s]."
+        30.0, min=1.0, max=600.0, help="Give up after this much simulated time, in seconds."
     ),
     record: Path | None = typer.Option(
-        None, help="Write the run as an episode (.npz + .json) here."
+        None, help="Record the run as an episode at this path (.npz + .json; written in 1 s chunks while it runs)."
     ),
     port: int = typer.Option(8080, help="Viewer port (loopback)."),
     linger: float = typer.Option(
-        5.0, min=0.0, help="Keep the viewer up this long after the end [s]."
+        5.0, min=0.0, help="Keep the viewer up this long after the end, in seconds."
     ),
 ) -> None:
     """Simulate one teleoperated disassembly of the built-in condenser unit's cover.
@@ -118,7 +119,7 @@ def demo(
     dual, aff, hybrid = METHODS[method]
     try:
         cfg = SessionConfig(dual_arm=dual, affordance=aff, hybrid=hybrid, timeout=timeout)
-        session = build_session(cfg, seed=seed, record=record is not None)
+        session = build_session(cfg, seed=seed, record=record if record is not None else False)
     except UnsnapError as e:
         console.print(f"[red]error:[/] {e}")
         raise typer.Exit(2) from None

@@ -4,6 +4,7 @@ snap-fits, the affordance computed from the assembly's geometry, a seeded operat
 from __future__ import annotations
 
 from functools import lru_cache
+from pathlib import Path
 from typing import Any
 
 from unsnap.assembly.model import Assembly
@@ -20,6 +21,24 @@ from unsnap.teleop.session_config import SessionConfig
 # (0.3 m / (n dt^2), about 6e4 N/m here), which rang against the grippers' contacts in
 # the closed teleoperation loop; the peak forces come from the hook mechanics, not these.
 SNAPFIT_LAW: dict[str, float] = {"stiffness": 20000.0, "damping_ratio": 1.0}
+
+
+# Units of the recorded series, by key pattern ({arm} for each arm).
+EPISODE_UNITS = {
+    "t": "s",
+    "obs/{arm}/q": "rad",
+    "obs/{arm}/dq": "rad/s",
+    "obs/{arm}/wrench_world": "N, N m (world frame, about the mount)",
+    "obs/{arm}/gripper_width": "m",
+    "obs/{arm}/T_world_tcp": "4x4 transform, m",
+    "action/{arm}/q_cmd": "rad",
+    "action/{arm}/T_world_cmd": "4x4 transform, m",
+    "action/{arm}/gripper_target": "m",
+    "obs/hand/T_world_target": "4x4 transform, m (NaN: hand lost)",
+    "obs/hand/grip_closed": "0/1",
+    "obs/phase": "index into meta.phases",
+    "truth/{part}/pose": "position m + quaternion wxyz",
+}
 
 
 @lru_cache(maxsize=4)
@@ -46,7 +65,7 @@ def build_session(
     assembly: Assembly | None = None,
     operator: object | None = None,
     operator_config: OperatorConfig | None = None,
-    record: bool = False,
+    record: bool | str | Path = False,
     snapfits: bool = True,
     snapfit_law: dict[str, float] | None = None,
 ) -> Session:
@@ -69,7 +88,15 @@ def build_session(
         return HookTruth(states, forces)
 
     op = operator if operator is not None else SimulatedOperator(operator_config, seed=seed)
-    recorder = EpisodeRecorder(period=cfg.record_period) if record else None
+    recorder = None
+    if record is not False:
+        stream = None if record is True else Path(record)
+        recorder = EpisodeRecorder(
+            period=cfg.record_period,
+            units=dict(EPISODE_UNITS),
+            stream_to=stream,
+            start_meta={"method": cfg.method, "seed": seed, "assembly": asm.name},
+        )
     return Session(
         cell,
         op,  # type: ignore[arg-type]

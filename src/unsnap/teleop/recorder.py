@@ -1,6 +1,12 @@
 """Recording sessions as demonstrations: one episode = one compressed `.npz` of time series
 plus a `.json` of metadata (rates, units, frames, outcome), written atomically.
 
+Crash safety: a recorder given a `stream_to` path also writes what it has every
+`flush_period` [s] of session time as numbered chunk files in `<path>.parts/` (each written
+atomically), with the metadata known at the start. A run killed mid-way therefore leaves
+an episode that `load_episode` reads back up to its last flush (about the last second is
+lost); a completed run writes the whole `.npz` and removes the chunks.
+
 Each series is an array whose first axis is the sample index; every sample has the same keys.
 Keys are `group/name` strings, e.g. `obs/right/q` (7,) [rad], `obs/right/wrench_world` (6,)
 [N, N m], `action/right/q_cmd` (7,) [rad], `obs/hand/T_world_target` (4, 4) (NaN while the
@@ -12,6 +18,7 @@ from __future__ import annotations
 
 import json
 import os
+import shutil
 import tempfile
 from dataclasses import dataclass, field
 from pathlib import Path
@@ -41,8 +48,14 @@ class EpisodeRecorder:
 
     period: float = 0.02
     units: dict[str, str] = field(default_factory=dict)
+    stream_to: Path | None = None
+    flush_period: float = 1.0  # [s] of session time between chunk files
+    start_meta: dict[str, Any] = field(default_factory=dict)
     _rows: dict[str, list[np.ndarray]] = field(default_factory=dict)
     _last_t: float = -1e18
+    _flushed: int = 0  # rows already in chunk files
+    _chunks: int = 0
+    _last_flush_t: float = -1e18
 
     def due(self, t: float) -> bool:
         return t - self._last_t >= self.period - 1e-9
@@ -55,10 +68,43 @@ class EpisodeRecorder:
         self._rows.setdefault("t", []).append(np.asarray(t, dtype=float))
         for k, v in sample.items():
             self._rows.setdefault(k, []).append(np.asarray(v, dtype=float))
+        if self.stream_to is not None and t - self._last_flush_t >= self.flush_period:
+            self.flush(t)
 
-    def episode(self, meta: dict[str, Any]) -> Episode:
-        series = {k: np.stack(v) for k, v in self._rows.items()}
-        full = {
+    @property
+    def parts_dir(self) -> Path | None:
+        return None if self.stream_to is None else _parts_dir(Path(self.stream_to))
+
+    def flush(self, t: float | None = None) -> None:
+        """Write the rows not yet in a chunk file as the next chunk (atomically)."""
+        d = self.parts_dir
+        if d is None:
+            return
+        d.mkdir(parents=True, exist_ok=True)
+        if self._chunks == 0:
+            meta = self._meta({**self.start_meta, "complete": False})
+            _atomic_write(
+                d / "meta.json",
+                lambda tmp: Path(tmp).write_text(json.dumps(meta, indent=2, default=_json_default)),
+            )
+        n = len(self._rows.get("t", ()))
+        if n > self._flushed:
+            arrays = {
+                k.replace("/", "__"): np.stack(v[self._flushed : n]) for k, v in self._rows.items()
+            }
+
+            def write_npz(tmp: str) -> None:
+                with open(tmp, "wb") as f:
+                    np.savez(f, **arrays)
+
+            _atomic_write(d / f"chunk_{self._chunks:06d}.npz", write_npz)
+            self._chunks += 1
+            self._flushed = n
+        if t is not None:
+            self._last_flush_t = t
+
+    def _meta(self, meta: dict[str, Any]) -> dict[str, Any]:
+        return {
             "format": FORMAT,
             "version": FORMAT_VERSION,
             "period_s": self.period,
@@ -67,10 +113,22 @@ class EpisodeRecorder:
             "quaternions w, x, y, z; T_a_b maps b to a",
             **meta,
         }
-        return Episode(series, full)
+
+    def episode(self, meta: dict[str, Any]) -> Episode:
+        series = {k: np.stack(v) for k, v in self._rows.items()}
+        return Episode(series, self._meta({"complete": True, **meta}))
 
     def save(self, path: str | Path, meta: dict[str, Any]) -> Path:
-        return save_episode(self.episode(meta), path)
+        out = save_episode(self.episode(meta), path)
+        d = _parts_dir(Path(path)) if self.stream_to is None else self.parts_dir
+        if d is not None and d.exists():
+            shutil.rmtree(d, ignore_errors=True)
+        return out
+
+
+def _parts_dir(path: Path) -> Path:
+    p = path.with_suffix("")
+    return p.with_name(p.name + ".parts")
 
 
 def _atomic_write(path: Path, write) -> None:
@@ -110,9 +168,29 @@ def _json_default(o: Any) -> Any:
     raise TypeError(f"not JSON serialisable: {type(o).__name__}")
 
 
+def _load_parts(d: Path) -> Episode:
+    meta_path = d / "meta.json"
+    if not meta_path.exists():
+        raise ConfigError("interrupted episode has no meta.json", source=str(d))
+    meta = json.loads(meta_path.read_text())
+    chunks = sorted(d.glob("chunk_*.npz"))
+    if not chunks:
+        raise ConfigError("interrupted episode has no chunk files", source=str(d))
+    parts: dict[str, list[np.ndarray]] = {}
+    for c in chunks:
+        with np.load(c) as z:
+            for k in z.files:
+                parts.setdefault(k.replace("__", "/"), []).append(z[k])
+    return Episode({k: np.concatenate(v) for k, v in parts.items()}, meta)
+
+
 def load_episode(path: str | Path) -> Episode:
+    """Read an episode: the complete `.npz` + `.json`, or, when the run was interrupted,
+    the chunks in `<path>.parts/` (meta["complete"] is then False)."""
     p = Path(path).with_suffix(".npz")
     meta_path = p.with_suffix(".json")
+    if not p.exists() and _parts_dir(p).is_dir():
+        return _load_parts(_parts_dir(p))
     if not p.exists():
         raise ConfigError("episode file not found", source=str(p))
     if not meta_path.exists():

@@ -96,7 +96,7 @@ class SessionConfig:
     done_after_release: float = 0.5  # [s]
     selection: SelectionConfig = field(default_factory=SelectionConfig)
     monitors: MonitorConfig = field(default_factory=MonitorConfig)
-    record_period: float = 0.02  # [s]
+    record_period: float = 0.002  # [s] every control tick: a replay then reproduces the run exactly
     reachable_only: bool = True  # show only candidates the arm's IK can reach
 
     def __post_init__(self) -> None:

@@ -130,5 +130,5 @@ class SessionViewer:
                 self.paused = False
         if self.viewer.commands.estop.is_set():
             session.estop()
-        if self.viewer.due():
+        if self.viewer.due() or session.phase.terminal:
             self.viewer.submit(self.frame())
