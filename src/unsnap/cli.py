@@ -149,7 +149,7 @@ def demo(
         title=f"{cfg.method}: {'SUCCESS' if result.success else 'FAILED'} after {result.duration:.2f} s simulated "
         f"({result.duration / max(result.wall_time, 1e-9):.1f}x real time)"
     )
-    t.add_column("t [s]", justify="right")
+    t.add_column("t (s)", justify="right")
     t.add_column("phase")
     t.add_column("note")
     for tr in result.phase_log.transitions:
@@ -161,7 +161,7 @@ def demo(
     if result.failure is not None:
         m.add_row("failure", result.failure.value)
     if math.isfinite(result.disassembly_time):
-        m.add_row("disassembly time [s]", f"{result.disassembly_time:.2f}")
+        m.add_row("disassembly time (s)", f"{result.disassembly_time:.2f}")
     for arm, f in result.peak_mount_force.items():
         m.add_row(f"peak mount force, {arm} [N]", f"{f:.1f}")
     if math.isfinite(result.peak_hook_force):
