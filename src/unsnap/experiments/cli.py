@@ -143,7 +143,7 @@ def experiment(
         "method",
         "success",
         "failures",
-        "time [s]",
+        "time (s)",
         "peak mount force, pulling arm [N]",
         "max deviation [mm+mrad]",
     ):

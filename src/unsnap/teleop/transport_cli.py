@@ -66,7 +66,7 @@ def operator(
     ] = 30.0,
     lost_timeout: Annotated[
         float,
-        typer.Option(min=0.01, max=3600.0, help="Give up after this long without a view [s]."),
+        typer.Option(min=0.01, max=3600.0, help="Give up after this long without a view (s)."),
     ] = 5.0,
 ) -> None:
     """Run the operator station: receive the controller's views, turn the operator's hand
@@ -132,7 +132,7 @@ def controller(
     ] = "unsnap/cell0",
     seed: Annotated[int, typer.Option(help="Seed of the simulation's sensor noise.")] = 0,
     timeout: Annotated[
-        float, typer.Option(min=0.1, max=3600.0, help="Session time limit [s].")
+        float, typer.Option(min=0.1, max=3600.0, help="Session time limit (s).")
     ] = 40.0,
     wait_operator: Annotated[
         float,
@@ -143,17 +143,17 @@ def controller(
         typer.Option(
             min=0.1,
             max=3600.0,
-            help="Stop the session (robot holding) after the operator is gone this long [s].",
+            help="Stop the session (robot holding) after the operator is gone this long (s).",
         ),
     ] = 10.0,
     max_age: Annotated[
         float,
-        typer.Option(min=0.001, max=10.0, help="Hold when no command came for this long [s]."),
+        typer.Option(min=0.001, max=10.0, help="Hold when no command came for this long (s)."),
     ] = 0.25,
     max_lag: Annotated[
         float,
         typer.Option(
-            min=0.001, max=10.0, help="Hold when commands answer views older than this [s]."
+            min=0.001, max=10.0, help="Hold when commands answer views older than this (s)."
         ),
     ] = 0.3,
     view_rate: Annotated[
@@ -247,7 +247,7 @@ def _build_session(remote: Any, *, seed: int, timeout: float, record: bool) -> A
 
 class _LinkWatch:
     """Per session tick: copy the link's losses and recoveries into the session's notes, and
-    stop the session (e-stop: every arm holds) once the operator is gone `lost_timeout` [s]."""
+    stop the session (e-stop: every arm holds) once the operator is gone `lost_timeout` (s)."""
 
     def __init__(self, remote: Any, lost_timeout: float):
         self.remote = remote
@@ -285,7 +285,7 @@ def _print_report(report: dict[str, Any]) -> None:
     t.add_column("what")
     t.add_column("value")
     t.add_row("failure", str(report.get("failure_reason") or "-"))
-    t.add_row("duration [s]", f"{report['duration_s']:.2f}")
+    t.add_row("duration (s)", f"{report['duration_s']:.2f}")
     for tr in report["transitions"]:
         t.add_row(f"  t={tr['t']:.2f} s", f"{tr['from']} -> {tr['to']} {tr['note']}")
     link = report["link"]

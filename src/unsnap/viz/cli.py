@@ -55,7 +55,7 @@ def view(
     max_candidates: int = typer.Option(40, min=1, max=500, help="Gripper ghosts drawn per part."),
     cell: bool = typer.Option(True, "--cell/--no-cell", help="Draw the simulated arms and table."),
     seconds: float = typer.Option(
-        0.0, min=0.0, help="Serve this long [s], then exit; 0 serves until Ctrl-C."
+        0.0, min=0.0, help="Serve this long (s), then exit; 0 serves until Ctrl-C."
     ),
 ) -> None:
     """Show an assembly with its grasp candidates and disassembly directions in the browser.
