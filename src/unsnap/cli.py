@@ -93,7 +93,8 @@ def demo(
         30.0, min=1.0, max=600.0, help="Give up after this much simulated time, in seconds."
     ),
     record: Path | None = typer.Option(
-        None, help="Record the run as an episode at this path (.npz + .json; written in 1 s chunks while it runs)."
+        None,
+        help="Record the run as an episode at this path (.npz + .json; written in 1 s chunks while it runs).",
     ),
     port: int = typer.Option(8080, help="Viewer port (loopback)."),
     linger: float = typer.Option(
