@@ -243,14 +243,6 @@ def test_a_very_low_mount_limit_ends_in_mount_overload(mount_overload):
     assert max(r.peak_mount_force.values()) < MonitorConfig().mount_force_limit
 
 
-@pytest.mark.xfail(
-    strict=True,
-    reason="measured (seed 1, 10 N limit): the session fails at t=4.52 s (right, 13 N) with "
-    "the right arm's joints moving at up to 0.89 rad/s; nothing stops them: the session only "
-    "stops commanding, and the sim setpoint generator (robots/sim/sim.py _SetpointBlock) "
-    "runs on with the last streamed goal velocity and then brakes, 0.012 rad over the next "
-    "0.3 s (SimArm.hold_current() at the end instead: < 1e-5 rad)",
-)
 def test_the_robot_holds_still_after_a_mount_overload(mount_overload):
     moved = mount_overload.joint_motion
     assert max(moved.values()) < HOLD_STILL_JOINTS, moved
@@ -268,18 +260,7 @@ def test_a_target_out_of_reach_ends_in_range_of_motion(out_of_reach):
     assert np.linalg.norm(s._tcp(arm)[:3, 3] - target[:3, 3]) > 1.0
 
 
-def test_the_robot_holds_still_after_range_of_motion(out_of_reach, request):
-    if "sideways" in request.node.callspec.id:
-        request.applymarker(
-            pytest.mark.xfail(
-                strict=True,
-                reason="measured (seed 1, target 2 m sideways): the left arm fails at "
-                "t=1.87 s with a joint at 1.36 rad/s and its setpoint 0.07 rad ahead; the "
-                "session only stops commanding and the sim setpoint generator runs on with "
-                "the last goal velocity (robots/sim/sim.py _SetpointBlock), 0.12 rad over the "
-                "next 0.3 s (SimArm.hold_current() at the end instead: < 1e-5 rad)",
-            )
-        )
+def test_the_robot_holds_still_after_range_of_motion(out_of_reach):
     moved = out_of_reach.joint_motion
     assert max(moved.values()) < HOLD_STILL_JOINTS, moved
 

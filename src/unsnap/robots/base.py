@@ -146,6 +146,11 @@ class Robot(_Device):
         """Set the joint position goal [rad]. Values outside the joint limits are clipped;
         non-finite values are rejected and the arm holds where it is."""
 
+    def hold(self) -> JointCommandResult:
+        """Stop where the arm is now: the goal becomes the measured joints. Backends with
+        a better stop (a brake ramp, a controller-side hold) override it."""
+        return self.send_joint_command(self.read_state().q)
+
 
 class Gripper(_Device):
     """A parallel-jaw gripper."""

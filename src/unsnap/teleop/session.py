@@ -206,6 +206,7 @@ class Session:
         self.active_arm = cfg.fixation_arm if cfg.dual_arm else cfg.disassembly_arm
         self.t0 = cell.t
         self._estop = False
+        self._stopped = False
         self._grasp: _Grasp | None = None
         self._held: dict[str, _Grasp] = {}
         self._selector: GraspSelector | None = None
@@ -643,6 +644,12 @@ class Session:
             p, q = self.cell.body_pose(self.affordances[c.fixation_part].body)
             self._dev_t.append(now)
             self._dev.append(pose_deviation(self._p0, self._q0, p, q))
+        if self.phase.terminal and not self._stopped:
+            # The session is over (done or failed): every arm stops where it is now, rather
+            # than running out its last commanded motion.
+            self._stopped = True
+            for name in self.arm_names:
+                self.cell.arms[name].hold()
         if self.on_tick is not None:
             self.on_tick(self)
 

@@ -218,7 +218,11 @@ class IiwaFRI(Robot):
             reason="clipped to the joint limits" if np.any(clipped) else "",
         )
 
-    def hold(self) -> None:
+    def hold(self) -> JointCommandResult:
         """Brake to a stop and stay there until the next goal."""
         if self._ex is not None:
             self._ex.post_goal(None)
+        q = self.read_state().q if self._ex is not None else np.zeros(7)
+        return JointCommandResult(
+            requested=q, sent=q.copy(), clipped=np.zeros(7, dtype=bool), reason="hold"
+        )

@@ -189,6 +189,15 @@ class SimArm(Robot):
     def joint_positions(self) -> F64:
         return self._cell.data.qpos[self._qadr].copy()
 
+    def hold(self) -> JointCommandResult:
+        """Stop now: setpoint and goal at the measured joints, setpoint velocity zero."""
+        self._check()
+        self.hold_current()
+        q = self.joint_positions()
+        return JointCommandResult(
+            requested=q, sent=q.copy(), clipped=np.zeros(7, dtype=bool), reason="hold"
+        )
+
     def hold_current(self) -> None:
         """Reset the setpoint to the measured joints, at rest (after a reset or teleport)."""
         q = self.joint_positions()
