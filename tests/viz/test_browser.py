@@ -6,40 +6,18 @@ $UNSNAP_TEST_ARTIFACTS when set)."""
 from __future__ import annotations
 
 import io
-import os
 import time
 from pathlib import Path
 
 import numpy as np
 import pytest
 
+from tests.viz.browser import BROWSER_MARKS, CHROMIUM, CHROMIUM_FLAGS, artifacts
 from tests.viz.conftest import box_cell
 from tests.viz.helpers import make_candidates, make_directions, make_hooks
 from unsnap.viz import ArmStatus, BodyPoses, EStop, Viewer, ViewerFrame
 
-CHROMIUM = Path("/usr/bin/chromium")
-CHROMIUM_FLAGS = [
-    "--no-sandbox",
-    "--disable-gpu",  # viser's WebGL then runs on SwiftShader; keep the software rasterizer
-    "--no-first-run",
-    "--disable-background-networking",
-    "--disable-component-update",
-    "--disable-sync",
-]
-
-pytestmark = [
-    pytest.mark.browser,
-    pytest.mark.slow,
-    pytest.mark.skipif(
-        not CHROMIUM.exists(), reason="needs Debian's chromium (apt-get install chromium)"
-    ),
-]
-
-
-def _artifacts(tmp_path: Path) -> Path:
-    out = Path(os.environ.get("UNSNAP_TEST_ARTIFACTS", tmp_path)) / "viz"
-    out.mkdir(parents=True, exist_ok=True)
-    return out
+pytestmark = BROWSER_MARKS
 
 
 def _scene_is_drawn(png: bytes) -> tuple[bool, float]:
@@ -60,7 +38,7 @@ def test_viewer_renders_and_the_estop_button_reaches_the_server(
     free_port: int, tmp_path: Path
 ) -> None:
     sync_api = pytest.importorskip("playwright.sync_api")
-    out = _artifacts(tmp_path)
+    out = artifacts(tmp_path)
     cell = box_cell()
     viewer = Viewer(cell.model, port=free_port, hooks=make_hooks(), rate_hz=20.0)
     grasps, directions = (make_candidates(6),), make_directions()

@@ -6,7 +6,6 @@ arms holding still. Screenshots go to $UNSNAP_TEST_ARTIFACTS/viz when set."""
 
 from __future__ import annotations
 
-import os
 import threading
 import time
 from pathlib import Path
@@ -14,31 +13,10 @@ from pathlib import Path
 import numpy as np
 import pytest
 
+from tests.viz.browser import BROWSER_MARKS, CHROMIUM, CHROMIUM_FLAGS, artifacts
 from unsnap.teleop.phases import Failure, Phase
 
-CHROMIUM = Path("/usr/bin/chromium")
-CHROMIUM_FLAGS = [
-    "--no-sandbox",
-    "--disable-gpu",  # WebGL then runs on SwiftShader; keep the software rasterizer
-    "--no-first-run",
-    "--disable-background-networking",
-    "--disable-component-update",
-    "--disable-sync",
-]
-
-pytestmark = [
-    pytest.mark.browser,
-    pytest.mark.slow,
-    pytest.mark.skipif(
-        not CHROMIUM.exists(), reason="needs Debian's chromium (apt-get install chromium)"
-    ),
-]
-
-
-def _artifacts(tmp_path: Path) -> Path:
-    out = Path(os.environ.get("UNSNAP_TEST_ARTIFACTS", tmp_path)) / "viz"
-    out.mkdir(parents=True, exist_ok=True)
-    return out
+pytestmark = BROWSER_MARKS
 
 
 class _Stepper:
@@ -103,7 +81,7 @@ def test_a_running_session_in_the_browser_advances_and_its_estop_stops_it(
     from unsnap.viz.viewer import Viewer
 
     t_start = time.perf_counter()
-    out = _artifacts(tmp_path)
+    out = artifacts(tmp_path)
     session = build_session(seed=1)
     asm = load_builtin()
     viewer = Viewer(
