@@ -7,6 +7,8 @@ from functools import lru_cache
 from pathlib import Path
 from typing import Any
 
+import numpy as np
+
 from unsnap.assembly.model import Assembly
 from unsnap.robots.sim.appliance import appliance_bodies, appliance_welds, attach_snapfits
 from unsnap.robots.sim.cell import CellConfig
@@ -78,13 +80,17 @@ def build_session(
     law = dict(SNAPFIT_LAW if snapfit_law is None else snapfit_law)
     laws = attach_snapfits(cell, asm, **law) if snapfits else []
 
+    names = [[m.name for m in law.mates] for law in laws]
+
     def hook_truth() -> HookTruth:
+        # Read the laws' state directly: the monitors ask every control tick.
         states: dict[str, str] = {}
         forces: dict[str, float] = {}
-        for law in laws:
-            for r in law.readings():
-                states[r.mate] = str(r.state.value)
-                forces[r.mate] = float((r.force_world @ r.force_world) ** 0.5)
+        for law, mates in zip(laws, names, strict=True):
+            f = np.linalg.norm(law.force_world_per_hook, axis=1)
+            for i, name in enumerate(mates):
+                states[name] = law.state_values[i]
+                forces[name] = float(f[i])
         return HookTruth(states, forces)
 
     op = operator if operator is not None else SimulatedOperator(operator_config, seed=seed)

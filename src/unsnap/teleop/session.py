@@ -207,6 +207,8 @@ class Session:
         self.t0 = cell.t
         self._estop = False
         self._stopped = False
+        self._view_candidates: dict[str, tuple[Candidate, ...]] = {}
+        self._view_arrows: tuple[Arrow, ...] = ()
         self._grasp: _Grasp | None = None
         self._held: dict[str, _Grasp] = {}
         self._selector: GraspSelector | None = None
@@ -325,13 +327,18 @@ class Session:
         cands: tuple[Candidate, ...] = ()
         arrows: tuple[Arrow, ...] = ()
         part = self._part_for(self.active_arm)
-        Tk = self._candidates_world(part)
-        q = self.affordances[part].quality
         # Without the affordance the operator still sees the part; the operator model uses
         # the feasible grasps only through much larger aiming errors (teleop/operator.py).
-        cands = tuple(Candidate(Tk[i] @ T_FLANGE_TCP, float(q[i])) for i in range(len(Tk)))
+        # Candidates and arrows sit where the part was at the start: built once.
+        cands = self._view_candidates.get(part) or ()
+        if not cands:
+            Tk = self._candidates_world(part)
+            q = self.affordances[part].quality
+            cands = tuple(Candidate(Tk[i] @ T_FLANGE_TCP, float(q[i])) for i in range(len(Tk)))
+            self._view_candidates[part] = cands
         if c.affordance and self.phase in (Phase.PULL, Phase.DISASSEMBLY_GRASP, Phase.RELEASED):
-            arrows = self._arrows_world(c.target_part)
+            arrows = self._view_arrows or self._arrows_world(c.target_part)
+            self._view_arrows = arrows
         return OperatorView(
             t=self.t,
             phase=self.phase,

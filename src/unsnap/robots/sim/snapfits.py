@@ -420,6 +420,16 @@ class SnapFitForces:
         """(3,) sum of the hooks' forces on the hook body [N]."""
         return np.asarray(self._force_world.sum(axis=0))
 
+    @property
+    def force_world_per_hook(self) -> F64:
+        """(n, 3) force of the catch on each hook now [N] (zero once released); read-only."""
+        return self._force_world
+
+    @property
+    def state_values(self) -> list[str]:
+        """Each hook's state as its string value, in mate order."""
+        return [s.value for s in self._state]
+
     def readings(self) -> list[HookReading]:
         return [
             HookReading(
