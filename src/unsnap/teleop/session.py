@@ -14,8 +14,7 @@ import enum
 import math
 import time
 from collections.abc import Callable
-from dataclasses import dataclass, field, replace
-from pathlib import Path
+from dataclasses import dataclass, replace
 from typing import Any, Protocol
 
 import numpy as np
@@ -40,6 +39,7 @@ from unsnap.robots.sim.sim import SimCell
 from unsnap.teleop.mapping import Clutch
 from unsnap.teleop.phases import Failure, Phase, PhaseLog
 from unsnap.teleop.recorder import EpisodeRecorder
+from unsnap.teleop.result import SessionResult
 from unsnap.teleop.session_config import SessionConfig
 from unsnap.teleop.view import Arrow, Candidate, HandCommand, OperatorView
 
@@ -92,49 +92,6 @@ class _Grasp:
     stage: _GraspStage = _GraspStage.PREGRASP
     t_stage: float = 0.0
     T_part_tcp: F64 | None = None  # where the grasp sits on the part, after settling
-
-
-@dataclass
-class SessionResult:
-    """The outcome and the numbers of one session."""
-
-    method: str
-    seed: int | None
-    success: bool
-    failure: Failure | None
-    phase_log: PhaseLog
-    duration: float  # [s] session time at the end
-    disassembly_time: float  # [s] from start to part released (nan if never)
-    peak_mount_force: dict[str, float]  # [N] per arm, physical load on the mount
-    peak_mount_torque: dict[str, float]  # [N m]
-    peak_hook_force: float  # [N] largest single snap-fit force (nan without hook truth)
-    deviation_t: F64  # (k,) [s]
-    deviation: F64  # (k,) ||p - p0|| + 2 acos|q.q0| of the fixation part [m + rad]
-    wall_time: float  # [s]
-    peak_force_by_phase: dict[str, float] = field(default_factory=dict)  # "arm/phase" -> [N]
-    episode: Path | None = None
-    notes: list[str] = field(default_factory=list)
-
-    def summary(self) -> dict[str, Any]:
-        return {
-            "method": self.method,
-            "seed": self.seed,
-            "success": self.success,
-            "failure": None if self.failure is None else self.failure.name.lower(),
-            "failure_reason": None if self.failure is None else self.failure.value,
-            "duration_s": self.duration,
-            "disassembly_time_s": self.disassembly_time,
-            "peak_mount_force_N": self.peak_mount_force,
-            "peak_mount_torque_Nm": self.peak_mount_torque,
-            "peak_hook_force_N": self.peak_hook_force,
-            "peak_force_by_phase_N": self.peak_force_by_phase,
-            "max_deviation": float(self.deviation.max()) if self.deviation.size else 0.0,
-            "final_deviation": float(self.deviation[-1]) if self.deviation.size else 0.0,
-            "transitions": [
-                {"t": tr.t, "from": tr.src.value, "to": tr.dst.value, "note": tr.note}
-                for tr in self.phase_log.transitions
-            ],
-        }
 
 
 class Session:
