@@ -74,13 +74,6 @@ def _mount_subapps() -> None:
             app.add_typer(sub, name=name)
 
 
-METHODS = {
-    "proposed": (True, True, True),
-    "comparison": (False, True, True),
-    "baseline": (False, True, False),
-}
-
-
 @app.command()
 def demo(
     headless: bool = typer.Option(False, "--headless", help="Run without the browser viewer."),
@@ -111,15 +104,12 @@ def demo(
     import time
 
     from unsnap.errors import UnsnapError
+    from unsnap.experiments.methods import resolve_methods
     from unsnap.teleop.build import build_session
-    from unsnap.teleop.session_config import SessionConfig
 
-    if method not in METHODS:
-        console.print(f"[red]error:[/] --method {method!r}: use one of {', '.join(METHODS)}")
-        raise typer.Exit(2)
-    dual, aff, hybrid = METHODS[method]
     try:
-        cfg = SessionConfig(dual_arm=dual, affordance=aff, hybrid=hybrid, timeout=timeout)
+        (spec,) = resolve_methods([method])
+        cfg = spec.session_config(timeout=timeout)
         session = build_session(cfg, seed=seed, record=record if record is not None else False)
     except UnsnapError as e:
         console.print(f"[red]error:[/] {e}")

@@ -2,14 +2,10 @@
 
 from __future__ import annotations
 
-import os
-from pathlib import Path
-
 import pytest
 
+from tests.opencv_doc import opencv_doc_image
 from unsnap.perception.intrinsics import CameraIntrinsics
-
-OPENCV_DOC = Path("/usr/share/doc/opencv-doc/opencv4/html")
 
 
 @pytest.fixture
@@ -22,13 +18,4 @@ def K640() -> CameraIntrinsics:
 def opencv_doc():
     """Path of a photo from Debian's opencv-doc package; CI must install it (skipped locally
     if not)."""
-    return _opencv_doc_image
-
-
-def _opencv_doc_image(name: str) -> Path:
-    p = OPENCV_DOC / name
-    if not p.is_file():
-        if os.environ.get("CI"):
-            pytest.fail(f"{p} missing: CI must `apt-get install -y opencv-doc`")
-        pytest.skip(f"{p} missing (apt-get install opencv-doc)")
-    return p
+    return opencv_doc_image

@@ -5,7 +5,6 @@ MediaPipe pipeline tracks it; no browser, no hardware."""
 
 from __future__ import annotations
 
-import os
 import queue
 import time
 from pathlib import Path
@@ -16,6 +15,7 @@ import pytest
 import typer
 from typer.testing import CliRunner
 
+from tests.opencv_doc import OPENCV_DOC, opencv_doc_image
 from unsnap.errors import ConfigError, NotConnectedError
 from unsnap.geometry.se3 import make_transform, rotvec_to_matrix
 from unsnap.perception.calibration import CameraCalibration, save_calibration
@@ -39,7 +39,7 @@ from unsnap.teleop.teleop_cli import (
 )
 from unsnap.teleop.view import OperatorView
 
-PHOTO = Path("/usr/share/doc/opencv-doc/opencv4/html/handDst.jpg")
+PHOTO = OPENCV_DOC / "handDst.jpg"
 # The photo shrunk to 0.75 so the hand can slide left; at 0.6 m it has an adult's size
 # through this 26 deg lens (the tracker's hand-size check holds).
 K = CameraIntrinsics(width=640, height=480, fx=1400.0, fy=1400.0, cx=319.5, cy=239.5)
@@ -52,11 +52,8 @@ T_WORLD_CAM = make_transform(rotvec_to_matrix([0.3, -1.2, 0.4]), [0.2, -1.1, 0.7
 
 
 def _photo() -> np.ndarray:
-    if not PHOTO.is_file():
-        if os.environ.get("CI"):
-            pytest.fail(f"{PHOTO} missing: CI must `apt-get install -y opencv-doc`")
-        pytest.skip(f"{PHOTO} missing (apt-get install opencv-doc)")
-    return zoom_out(cv2.cvtColor(cv2.imread(str(PHOTO)), cv2.COLOR_BGR2RGB), SCALE)
+    photo = opencv_doc_image(PHOTO.name)
+    return zoom_out(cv2.cvtColor(cv2.imread(str(photo)), cv2.COLOR_BGR2RGB), SCALE)
 
 
 def _plane_depth(u: float) -> float:

@@ -5,12 +5,12 @@ from __future__ import annotations
 
 from functools import lru_cache
 from pathlib import Path
-from typing import Any
 
 import numpy as np
 
+from unsnap.assembly.builtin import load_builtin
 from unsnap.assembly.model import Assembly
-from unsnap.robots.sim.appliance import appliance_bodies, appliance_welds, attach_snapfits
+from unsnap.robots.sim.appliance import appliance_for, attach_snapfits
 from unsnap.robots.sim.cell import CellConfig
 from unsnap.robots.sim.sim import SimCell
 from unsnap.teleop.affordances import part_affordances
@@ -48,18 +48,6 @@ def _affordances(assembly: Assembly) -> dict[str, PartAffordance]:
     return part_affordances(assembly)
 
 
-@lru_cache(maxsize=4)
-def _bodies(assembly: Assembly) -> tuple[Any, Any]:
-    return appliance_bodies(assembly), appliance_welds(assembly)
-
-
-@lru_cache(maxsize=1)
-def _builtin() -> Assembly:
-    from unsnap.assembly.builtin import load_builtin
-
-    return load_builtin()
-
-
 def build_session(
     config: SessionConfig | None = None,
     *,
@@ -73,9 +61,9 @@ def build_session(
 ) -> Session:
     """A session on a fresh simulated cell. The same seed gives the same operator and
     the same sensor noise."""
-    asm = assembly or _builtin()
+    asm = assembly or load_builtin()
     cfg = config or SessionConfig(fixation_part=_fixation_part(asm), target_part=asm.target)
-    bodies, welds = _bodies(asm)
+    bodies, welds = appliance_for(asm)
     cell = SimCell(CellConfig(bodies=bodies, welds=welds, seed=seed))
     law = dict(SNAPFIT_LAW if snapfit_law is None else snapfit_law)
     laws = attach_snapfits(cell, asm, **law) if snapfits else []

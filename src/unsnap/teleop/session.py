@@ -187,6 +187,8 @@ class Session:
         self.peak_torque = dict.fromkeys(arm_names, 0.0)
         self.peak_hook = math.nan if hook_truth is None else 0.0
         self.last_hand: HandCommand | None = None
+        # (6,) compensated external wrench per arm of the last tick [N, N m], world frame
+        self.last_wrenches: dict[str, F64] = {}
         self.last_view: OperatorView | None = None
         self.notes: list[str] = []
         self._T_part0 = {p: cell.T_world_body(a.body) for p, a in affordances.items()}
@@ -549,6 +551,7 @@ class Session:
             wrenches[name] = self.compensation[name].external_wrench_world(
                 st.wrench_mount, kin.T_world_ft()[:3, :3]
             )
+        self.last_wrenches = wrenches
         view = self.view()
         self.last_view = view
         hand = self.operator.act(view)

@@ -176,10 +176,9 @@ def teleop(
 
     Example (recorded): unsnap teleop --camera runs/cam01 --headless --timeout 30
     """
-    from unsnap.cli import METHODS
+    from unsnap.experiments.methods import resolve_methods
     from unsnap.teleop.build import build_session
     from unsnap.teleop.camera_operator import CameraOperator
-    from unsnap.teleop.session_config import SessionConfig
 
     def fail(message: str) -> typer.Exit:
         typer.echo(f"error: {message}", err=True)
@@ -196,13 +195,14 @@ def teleop(
                 "the teleoperation session yet; the session drives the simulated cell only. "
                 "Use --robot sim --gripper sim."
             )
-    if method not in METHODS:
-        raise fail(f"--method {method!r}: use one of {', '.join(METHODS)}")
-    dual, aff, hybrid = METHODS[method]
+    try:
+        (spec,) = resolve_methods([method])
+    except UnsnapError as e:
+        raise fail(f"--method {method!r}: {e}") from None
     try:
         cam = open_teleop_camera(camera)
         operator = CameraOperator(cam, calibration=calibration)
-        cfg = SessionConfig(dual_arm=dual, affordance=aff, hybrid=hybrid, timeout=timeout)
+        cfg = spec.session_config(timeout=timeout)
         session = build_session(cfg, seed=seed, operator=operator)
     except UnsnapError as e:
         raise fail(str(e)) from None

@@ -66,11 +66,7 @@ class SessionViewer:
         arms = []
         for name in s.arm_names:
             cmd = s._last_cmd.get(name)
-            st = s.cell.arms[name].read_state()
-            s._meas_kin[name].update(st.q)
-            w = s.compensation[name].external_wrench_world(
-                st.wrench_mount, s._meas_kin[name].T_world_ft()[:3, :3]
-            )
+            w = s.last_wrenches.get(name, np.zeros(6))
             arms.append(
                 ArmStatus(
                     name=name,

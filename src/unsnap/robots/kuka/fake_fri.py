@@ -255,17 +255,20 @@ class FakeFRI:
             def robotCommand(self) -> LBRCommand:
                 return command
 
+            # The defaults of FRI's LBRClient: nothing on a state change, and in every
+            # other callback the interpolator's position sent back (the robot stays put).
+            # The adapter overrides all four; these answer a client that does not.
             def onStateChange(self, old_state: Any, new_state: Any) -> None:
-                raise NotImplementedError
+                return None
 
             def monitor(self) -> None:
-                raise NotImplementedError
+                command.setJointPosition(state.getIpoJointPosition())
 
             def waitForCommand(self) -> None:
-                raise NotImplementedError
+                command.setJointPosition(state.getIpoJointPosition())
 
             def command(self) -> None:
-                raise NotImplementedError
+                command.setJointPosition(state.getIpoJointPosition())
 
         class ClientApplication:
             def __init__(self, client: LBRClient):

@@ -64,12 +64,16 @@ def appliance_welds(assembly: Assembly) -> tuple[WeldSpec, ...]:
     return tuple(WeldSpec(f"{a}__{b}", b, a) for a, b in pairs)
 
 
-@lru_cache(maxsize=1)
+@lru_cache(maxsize=4)
+def appliance_for(assembly: Assembly) -> tuple[tuple[BodySpec, ...], tuple[WeldSpec, ...]]:
+    """Bodies and stand-in welds of `assembly`, decomposed once per assembly object."""
+    return appliance_bodies(assembly), appliance_welds(assembly)
+
+
 def builtin_appliance() -> tuple[tuple[BodySpec, ...], tuple[WeldSpec, ...]]:
     from unsnap.assembly.builtin import load_builtin
 
-    asm = load_builtin()
-    return appliance_bodies(asm), appliance_welds(asm)
+    return appliance_for(load_builtin())
 
 
 def attach_snapfits(cell: Any, assembly: Assembly, **law_kwargs: Any) -> list[Any]:
