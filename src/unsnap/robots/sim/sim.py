@@ -53,7 +53,23 @@ def _ids(model: mujoco.MjModel, kind: mujoco.mjtObj, names: list[str]) -> np.nda
     return np.array(out, dtype=int)
 
 
-class SimArm(Robot):
+class _SimConnection:
+    """connect/disconnect of a simulated device: a flag; calls while disconnected raise."""
+
+    _connected: bool = True
+
+    def connect(self) -> None:
+        self._connected = True
+
+    def disconnect(self) -> None:
+        self._connected = False
+
+    @property
+    def is_connected(self) -> bool:
+        return self._connected
+
+
+class SimArm(_SimConnection, Robot):
     """One simulated iiwa in joint position mode with a wrist F/T sensor.
 
     A goal is clipped to the joint limits and then approached by a setpoint that respects
@@ -107,15 +123,6 @@ class SimArm(Robot):
         return self._block.v[self._sl]
 
     # -- contract
-    def connect(self) -> None:
-        self._connected = True
-
-    def disconnect(self) -> None:
-        self._connected = False
-
-    @property
-    def is_connected(self) -> bool:
-        return self._connected
 
     @property
     def limits(self) -> ArmLimits:
@@ -247,7 +254,7 @@ class _SetpointBlock:
         self.moving = not bool(arrive.all())
 
 
-class SimGripper(Gripper):
+class SimGripper(_SimConnection, Gripper):
     """A simulated Hand-E: position-controlled fingers whose force is capped at the setting."""
 
     def __init__(self, cell: SimCell, name: str):
@@ -270,16 +277,6 @@ class SimGripper(Gripper):
         self.force = self.min_force
         self.setpoint_width = self.max_width
         self._squeeze = 0.0
-
-    def connect(self) -> None:
-        self._connected = True
-
-    def disconnect(self) -> None:
-        self._connected = False
-
-    @property
-    def is_connected(self) -> bool:
-        return self._connected
 
     def move(self, width: float, speed: float, force: float) -> GripperCommandResult:
         if not self._connected:
