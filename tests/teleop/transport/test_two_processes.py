@@ -37,13 +37,20 @@ def _view(t, phase=Phase.DISASSEMBLY_APPROACH):
 
 
 def _drive(remote, t0, seconds, phase=Phase.DISASSEMBLY_APPROACH, dt=0.01):
-    """Run `seconds` of 100 Hz ticks from session time t0; returns (t_end, holds per tick)."""
+    """Run `seconds` of 100 Hz ticks from session time t0, paced to the wall clock; returns
+    (t_end, holds per tick)."""
     holds = []
     t = t0
-    for _ in range(round(seconds / dt)):
+    start = time.monotonic()
+    for k in range(round(seconds / dt)):
         cmd = remote.act(_view(t, phase))
         holds.append(cmd.T_world_target is None)
         t += dt
+        # Paced to the wall clock, like a live session: unpaced, session time would run
+        # ahead of the operator's answers and every command would look too old.
+        delay = start + (k + 1) * dt - time.monotonic()
+        if delay > 0:
+            time.sleep(delay)
     return t, holds
 
 
