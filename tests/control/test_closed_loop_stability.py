@@ -3,20 +3,22 @@ grasped 1.5 kg plate (40 x 150 x 150 mm, reaching 135 mm past the TCP): a 0.1 s 
 the part (15, -10, 10) N and (0.5, 0.5, 0.5) N m, then 1.4 s of watching. Stable = the TCP
 has come to rest (< 5 mm/s, < 0.05 rad/s over the last 0.3 s) and the part has not slipped.
 
-Measured in the simulated cell (MuJoCo 4.0, 1 ms, defaults K = 2000 N/m, zeta = 1; run
+Measured in the simulated cell (MuJoCo 4.0, 1 ms, K = 2000 N/m, zeta = 1 for the scan:
+the boundary is reported for a critically damped filter, the default is zeta = 2; run
 with `pytest -s` to print the scan):
 
-- translational virtual mass: the lightest stable setting is 0.3-0.35 kg, with a sustained
+- translational virtual mass (zeta = 1): the lightest stable setting is 0.3-0.35 kg, with a sustained
   0.07-0.08 m/s oscillation one step lighter (0.2-0.3 kg). The boundary moved by one scan
   step between sim revisions (the gripper's finger end stops, 47b44c2, and the cell's
   appliance work in progress), which is why the test scans for it instead of fixing it. It
   follows the virtual damping D = 2 zeta sqrt(K M), about 45-53 N s/m: K = 1000 N/m loses
   it between M = 1.0 and 0.6 kg, zeta = 0.7 between 0.6 and 0.5 kg. The default
-  M = 10 kg (D = 283 N s/m) is about 30x the lightest stable mass and 5x its damping.
+  M = 10 kg is about 30x the lightest stable mass; its damping (zeta = 2, D = 566 N s/m)
+  is about 10x.
 - rotation: stable down to 0.001 kg m^2 (the lightest tried) at zeta 0.7 and 1; the default
   1 kg m^2 is far from any boundary found.
 - documented range, all stable with the production safety limits: K 1000-5000 N/m,
-  zeta 0.7-1.5, M 3-30 kg, part 1.5-3 kg (the corners are tested below).
+  zeta 0.7-3, M 3-30 kg, part 1.5-3 kg (the corners are tested below).
 
 The lightest-setting scan runs with the Cartesian limiter made transparent, so that the
 stability shown is the admittance loop's own and does not rest on the limiter saturating.
@@ -34,6 +36,7 @@ from unsnap.control.defaults import DEFAULT_DAMPING_RATIO, DEFAULT_MASS, DEFAULT
 from unsnap.control.safety import SafetyConfig
 
 SCAN_MASSES = (1.0, 0.6, 0.4, 0.35, 0.3, 0.2, 0.15)  # [kg], lightest last
+SCAN_ZETA = 1.0  # the scan's damping ratio: the boundary of a critically damped filter
 MARGIN = 10.0  # the default mass must be at least this many times the lightest stable one
 
 TRANSPARENT = SafetyConfig(
@@ -59,7 +62,8 @@ def test_defaults_are_stable_holding_a_part():
 def test_lightest_stable_setting_and_the_margin_of_the_defaults():
     lightest, first_unstable, stable_run = None, None, None
     for m in SCAN_MASSES:
-        r = hold_and_disturb(ArmControllerConfig(admittance=_adm(m), safety=TRANSPARENT))
+        adm = _adm(m, zeta=SCAN_ZETA)
+        r = hold_and_disturb(ArmControllerConfig(admittance=adm, safety=TRANSPARENT))
         if not r.stable:
             first_unstable = (m, r)
             break
@@ -79,6 +83,8 @@ def test_lightest_stable_setting_and_the_margin_of_the_defaults():
         (5000.0, 0.7, 3.0, 1.5),
         (1000.0, 1.5, 30.0, 1.5),
         (5000.0, 1.5, 30.0, 3.0),
+        (1000.0, 3.0, 3.0, 3.0),
+        (5000.0, 3.0, 30.0, 1.5),
     ],
 )
 def test_documented_range_around_the_defaults_is_stable(k, zeta, mass, part):

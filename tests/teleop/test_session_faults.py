@@ -4,7 +4,8 @@
   ends the session with that reason, and the robot then holds still.
 - Bad and lost input mid-pull (the hand vanishing for 1 s, NaN poses for 0.5 s, a stalled
   camera for 0.5 s) makes the arm hold, then follow the hand again; the commanded TCP speed
-  stays within the Cartesian limit over the whole run.
+  stays within the Cartesian limit over the whole run. Each fault is also begun at three
+  other moments of the pull, and the cover still comes off.
 - The proposed method takes the cover off for seeds 0..4.
 
 The three input faults and the e-stop start from one session of seed 1 run up to the pull
@@ -277,7 +278,8 @@ def at_pull() -> tuple[Session, dict[str, Session]]:
     while s.phase is not Phase.PULL:
         assert not s.phase.terminal, s.result().summary()
         s.tick()
-    branches = {k: _branch(s) for k in ("vanish", "nan", "stall", "estop")}
+    # "pristine" is never run: more copies are made from it.
+    branches = {k: _branch(s) for k in ("vanish", "nan", "stall", "estop", "pristine")}
     return s, branches
 
 
@@ -398,18 +400,28 @@ def test_a_stalled_camera_mid_pull_holds_without_a_jump(stalled_camera):
     _assert_no_jump(stalled_camera)
 
 
-@pytest.mark.xfail(
-    strict=True,
-    reason="measured (seed 1): MOUNT_OVERLOAD, right 161 N at t=8.556 s, 0.24 s into the "
-    "stall, while the arm holds: HYBRID keeps complying about the hold pose, the hooks' "
-    "retention pulls the cover back, the admittance correction grows to 12 mm toward the "
-    "housing (the TCP moves 4.9 mm while held) and the cover strikes the housing (a one-tick "
-    "contact spike); the session ends before the stall does",
-)
 def test_a_stalled_camera_mid_pull_then_resumes(stalled_camera):
     r = stalled_camera.result
     assert not r.phase_log.failure, (r.summary(), r.notes)
     _assert_resumes(stalled_camera)
+
+
+@pytest.mark.parametrize("kind", ["vanish", "nan", "stall"])
+def test_each_input_fault_at_other_moments_of_the_pull_still_ends_in_success(at_pull, kind):
+    # Not one lucky moment: the same fault begun 0.1, 0.3 and 0.5 s into the pull (from
+    # copies of the session at the pull's first tick) still lets the cover come off, with
+    # the mount below its rating and the command speed bounded.
+    pristine = at_pull[1]["pristine"]
+    assert pristine.phase is Phase.PULL
+    for delay in (0.1, 0.3, 0.5):
+        s = _branch(pristine)
+        t_on = _pull_start(s) + delay
+        s.operator = _Fault(s.operator, kind, t_on, 1.0 if kind == "vanish" else 0.5)
+        r = _run_to_end(s)
+        assert r.success, (kind, delay, r.summary(), r.notes)
+        assert max(r.peak_mount_force.values()) < MonitorConfig().mount_force_limit
+        peak = _trace(s).peak_command_speed(s.steps_per_tick * s.cell.timestep)
+        assert max(peak.values()) <= SPEED_MARGIN * _speed_limit(s), (kind, delay, peak)
 
 
 def test_an_estop_mid_pull_ends_the_session_and_holds(at_pull):

@@ -16,6 +16,7 @@ import time
 from collections.abc import Callable, Sequence
 from dataclasses import dataclass, field, replace
 
+from unsnap.control.defaults import DEFAULT_DAMPING_RATIO, DEFAULT_MASS, DEFAULT_STIFFNESS
 from unsnap.errors import check_range
 from unsnap.viz.backend import GuiBackend
 
@@ -25,16 +26,15 @@ class ImpedanceParams:
     """Admittance parameters per translational axis and for rotation.
 
     mass [kg], stiffness [N/m], damping_ratio [-]; rot_inertia [kg m^2], rot_stiffness
-    [N m/rad], rot_damping_ratio [-]. Defaults: the stable set of FIELD-NOTES (critically
-    damped M = 10 kg, K = 2000 N/m; 1 kg m^2, 50 N m/rad).
+    [N m/rad], rot_damping_ratio [-]. Defaults: the controller's (`control.defaults`).
     """
 
-    mass: float = 10.0
-    stiffness: float = 2000.0
-    damping_ratio: float = 1.0
-    rot_inertia: float = 1.0
-    rot_stiffness: float = 50.0
-    rot_damping_ratio: float = 1.0
+    mass: float = DEFAULT_MASS[0]
+    stiffness: float = DEFAULT_STIFFNESS[0]
+    damping_ratio: float = DEFAULT_DAMPING_RATIO
+    rot_inertia: float = DEFAULT_MASS[1]
+    rot_stiffness: float = DEFAULT_STIFFNESS[1]
+    rot_damping_ratio: float = DEFAULT_DAMPING_RATIO
 
     def __post_init__(self) -> None:
         for name in ("mass", "stiffness", "damping_ratio", "rot_inertia", "rot_stiffness"):

@@ -4,12 +4,25 @@ Each part becomes one free body at its assembled pose, with its stated mass; its
 shape is the exact box decomposition (`boxes.py`) of its mesh with the snap-fit
 engagement regions (tongues, lips, windows) cut away: the hooks act through the snap-fit
 force law (`snapfits.py`), not through contact with their lips.
+
+Flexible walls. A box is rigid, but the thin walls of a moulded cover that slide along the
+part they clip onto (the side and top flanges of the built-in cover) bend: pushed sideways
+at a distance d from where they leave the catch part's face, a wall of thickness t and
+modulus E is a plate cantilever of stiffness about k = 3 E I / d^3 with I = b t^3 / 12 and
+a loaded width b ~ 2 d, so k = E t^3 / (2 d^2) (5.6 kN/m for 3 mm PP at 58 mm). Those
+boxes get the contact time constant tau = sqrt(m / k) of the part's mass m on that spring
+(MuJoCo's contact reference is mass-normalised), instead of the stiff 4 ms of every other
+part geom. As rigid boxes a 0.5 mm sliding fit jams like a drawer when the cover yaws by a
+degree, and the jam loads the gripper mount with a force no real flange could carry.
 """
 
 from __future__ import annotations
 
+import math
 from functools import lru_cache
 from typing import Any
+
+import numpy as np
 
 from unsnap.assembly.model import Assembly
 from unsnap.geometry.se3 import matrix_to_quat, transform_inverse
@@ -18,6 +31,9 @@ from unsnap.robots.sim.cell import BodySpec, GeomSpec, WeldSpec
 
 PART_COLOURS = ((0.82, 0.83, 0.80, 1.0), (0.93, 0.93, 0.90, 0.55), (0.6, 0.7, 0.8, 1.0))
 PART_FRICTION = (0.5, 0.005, 0.0001)
+WALL_TIMECONST = (GeomSpec.solref[0], 0.05)  # [s] bounds of a flexible wall's time constant
+WALL_SOLMIX = 100.0  # the wall's compliance governs its contacts
+PLATE_RATIO = 0.25  # a box is a wall when its thinnest half size is below this x its largest
 
 
 def _quat4(q: Any) -> tuple[float, float, float, float]:
@@ -34,6 +50,7 @@ def appliance_bodies(assembly: Assembly) -> tuple[BodySpec, ...]:
         mesh.apply_transform(transform_inverse(part.T_world_part))
         centres, halves = box_decomposition(mesh)
         rgba = PART_COLOURS[1] if name == assembly.target else PART_COLOURS[i % 2 * 2]
+        walls = flexible_walls(assembly, name, centres, halves)
         geoms = tuple(
             GeomSpec(
                 "box",
@@ -41,8 +58,10 @@ def appliance_bodies(assembly: Assembly) -> tuple[BodySpec, ...]:
                 pos=(float(c[0]), float(c[1]), float(c[2])),
                 rgba=rgba,
                 friction=PART_FRICTION,
+                solref=(walls[j], 1.0) if j in walls else GeomSpec.solref,
+                solmix=WALL_SOLMIX if j in walls else GeomSpec.solmix,
             )
-            for c, h in zip(centres, halves, strict=True)
+            for j, (c, h) in enumerate(zip(centres, halves, strict=True))
         )
         T = part.T_world_part
         bodies.append(
@@ -55,6 +74,41 @@ def appliance_bodies(assembly: Assembly) -> tuple[BodySpec, ...]:
             )
         )
     return tuple(bodies)
+
+
+def flexible_walls(
+    assembly: Assembly, name: str, centres: np.ndarray, halves: np.ndarray
+) -> dict[int, float]:
+    """Contact time constants [s] of the boxes of part `name` that are flexible walls (see
+    the module docstring): index -> tau. centres, halves: (n, 3) [m] in the part's frame.
+
+    A wall is a plate (thinnest half size < PLATE_RATIO x its largest) of a part that carries
+    hooks, whose thin axis is across the hooks' separation axis s and whose centre lies
+    over the catch part, past the catch part's face toward -s (where the wall leaves it)."""
+    mates = [m for m in assembly.mates if m.hook_part == name]
+    if not mates:
+        return {}
+    part = assembly.parts[name]
+    s = mates[0].separation_axis
+    E = mates[0].material.youngs_modulus
+    catch = assembly.parts[mates[0].catch_part]
+    T = transform_inverse(part.T_world_part) @ catch.T_world_part
+    v = catch.mesh.vertices @ T[:3, :3].T + T[:3, 3]  # catch part in this part's frame
+    lo, hi = v.min(axis=0), v.max(axis=0)
+    face = float((v @ s).max())  # the catch part's face the hook part comes off toward
+    out: dict[int, float] = {}
+    for j, (c, h) in enumerate(zip(centres, halves, strict=True)):
+        order = np.argsort(h)
+        thin = int(order[0])
+        if h[thin] >= PLATE_RATIO * h[order[2]] or abs(s[thin]) > 0.5:
+            continue
+        d = face - float(c @ s)  # distance into the catch part from its face
+        across = [k for k in range(3) if abs(s[k]) < 0.5 and k != thin]
+        if d <= 0.0 or any(c[k] < lo[k] or c[k] > hi[k] for k in across):
+            continue
+        k = E * (2.0 * h[thin]) ** 3 / (2.0 * d * d)
+        out[j] = min(max(math.sqrt(part.mass / k), WALL_TIMECONST[0]), WALL_TIMECONST[1])
+    return out
 
 
 def appliance_welds(assembly: Assembly) -> tuple[WeldSpec, ...]:

@@ -56,6 +56,9 @@ class GeomSpec:
     # Stiff contacts: thin parts squeezed by a gripper must not sink through the pads.
     solref: tuple[float, float] = (0.004, 1.0)
     solimp: tuple[float, ...] = (0.95, 0.99, 0.001, 0.5, 2.0)
+    # MuJoCo mixes two geoms' solref by solmix weight: a large value makes this geom's
+    # contact compliance govern every contact it takes part in.
+    solmix: float = 1.0
 
 
 @dataclass(frozen=True)
@@ -183,6 +186,7 @@ def _add_geom(body: mujoco.MjsBody, spec: mujoco.MjSpec, name: str, g: GeomSpec)
         condim=4,
         solref=list(g.solref),
         solimp=list(g.solimp),
+        solmix=g.solmix,
     )
     if g.kind == "box":
         body.add_geom(type=mujoco.mjtGeom.mjGEOM_BOX, size=list(g.size), **kw)
