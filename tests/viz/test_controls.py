@@ -6,6 +6,7 @@ import threading
 
 import pytest
 
+from unsnap.control.defaults import DEFAULT_DAMPING_RATIO
 from unsnap.errors import ConfigError
 from unsnap.viz import (
     EStop,
@@ -65,7 +66,8 @@ def test_impedance_sliders_send_the_whole_parameter_set() -> None:
     assert isinstance(a, SetImpedance) and isinstance(b, SetImpedance)
     assert a.params == ImpedanceParams(mass=8.0, stiffness=1500.0)
     assert b.params == ImpedanceParams(mass=8.0, stiffness=1500.0, rot_damping_ratio=0.7)
-    assert b.params.damping == pytest.approx(2 * (1500.0 * 8.0) ** 0.5)
+    assert b.params.damping_ratio == DEFAULT_DAMPING_RATIO  # the controller's default
+    assert b.params.damping == pytest.approx(2 * DEFAULT_DAMPING_RATIO * (1500.0 * 8.0) ** 0.5)
 
 
 def test_impedance_is_validated() -> None:
