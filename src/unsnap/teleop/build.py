@@ -14,6 +14,7 @@ from unsnap.robots.sim.appliance import appliance_for, attach_snapfits
 from unsnap.robots.sim.cell import CellConfig
 from unsnap.robots.sim.sim import SimCell
 from unsnap.teleop.affordances import part_affordances
+from unsnap.teleop.backend import SimBackend
 from unsnap.teleop.operator import OperatorConfig, SimulatedOperator
 from unsnap.teleop.recorder import EpisodeRecorder
 from unsnap.teleop.session import HookTruth, PartAffordance, Session
@@ -58,9 +59,12 @@ def build_session(
     record: bool | str | Path = False,
     snapfits: bool = True,
     snapfit_law: dict[str, float] | None = None,
+    ground_truth: bool = True,
 ) -> Session:
     """A session on a fresh simulated cell. The same seed gives the same operator and
-    the same sensor noise."""
+    the same sensor noise. Without `ground_truth` the session knows only what hardware
+    would tell it (joints, wrist wrenches, grippers; the parts at their start poses, no
+    hook states): the snap-fits still act in the physics, unseen."""
     asm = assembly or load_builtin()
     cfg = config or SessionConfig(fixation_part=_fixation_part(asm), target_part=asm.target)
     bodies, welds = appliance_for(asm)
@@ -92,11 +96,11 @@ def build_session(
             start_meta={"method": cfg.method, "seed": seed, "assembly": asm.name},
         )
     return Session(
-        cell,
+        SimBackend(cell, cfg.control_period, ground_truth=ground_truth),
         op,  # type: ignore[arg-type]
         dict(_affordances(asm)),
         cfg,
-        hook_truth=hook_truth if laws else None,
+        hook_truth=hook_truth if laws and ground_truth else None,
         recorder=recorder,
         seed=seed,
     )

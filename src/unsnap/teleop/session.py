@@ -36,6 +36,7 @@ from unsnap.robots.base import ArmState
 from unsnap.robots.ft import ToolLoadCompensation
 from unsnap.robots.hande_geometry import HANDE
 from unsnap.robots.sim.sim import SimCell
+from unsnap.teleop.backend import CellBackend, SimBackend
 from unsnap.teleop.mapping import Clutch
 from unsnap.teleop.phases import Failure, Phase, PhaseLog
 from unsnap.teleop.recorder import EpisodeRecorder
@@ -44,6 +45,13 @@ from unsnap.teleop.session_config import SessionConfig
 from unsnap.teleop.view import Arrow, Candidate, HandCommand, OperatorView
 
 T_FLANGE_TCP = HANDE.T_flange_tcp()
+# Release without part tracking: the wrist force has fallen to this fraction of the pull's
+# peak, or below the floor [N] (what a released part in the fingers leaves: its swing).
+RELEASE_FORCE_FRACTION = 0.3
+RELEASE_FORCE_FLOOR = 5.0
+# Slip without part tracking: the fingers closed by more than this [m] since the grasp
+# settled (the part slid out from between them).
+SLIP_WIDTH = 0.002
 T_TCP_FLANGE = transform_inverse(T_FLANGE_TCP)
 
 
@@ -92,14 +100,16 @@ class _Grasp:
     stage: _GraspStage = _GraspStage.PREGRASP
     t_stage: float = 0.0
     T_part_tcp: F64 | None = None  # where the grasp sits on the part, after settling
+    width: float = math.nan  # [m] the jaw opening once settled
 
 
 class Session:
-    """One fix-and-disassemble run on a `SimCell`, driven by an operator source."""
+    """One fix-and-disassemble run on a `CellBackend` (a `SimCell` is wrapped in a
+    `SimBackend` with ground truth), driven by an operator source."""
 
     def __init__(
         self,
-        cell: SimCell,
+        cell: SimCell | CellBackend,
         operator: OperatorSource,
         affordances: dict[str, PartAffordance],
         config: SessionConfig | None = None,
@@ -110,9 +120,13 @@ class Session:
         seed: int | None = None,
         on_tick: Callable[[Session], None] | None = None,
     ):
-        self.cell = cell
-        self.operator = operator
         self.config = cfg = config or SessionConfig()
+        backend: CellBackend = (
+            SimBackend(cell, cfg.control_period) if isinstance(cell, SimCell) else cell
+        )
+        self.backend = backend
+        self._sim = backend.cell if isinstance(backend, SimBackend) else None
+        self.operator = operator
         self.seed = seed
         self.hook_truth = hook_truth
         self.recorder = recorder
@@ -123,14 +137,13 @@ class Session:
                     f"no affordance for part {part!r}; have {sorted(affordances)}", field=role
                 )
         self.affordances = affordances
-        arm_names = [m.name for m in cell.config.arms]
+        arm_names = [m.name for m in backend.mounts]
         used = [cfg.fixation_arm, cfg.disassembly_arm] if cfg.dual_arm else [cfg.disassembly_arm]
         for a in used:
             if a not in arm_names:
                 raise ConfigError(f"unknown arm {a!r}; the cell has {arm_names}", field="arms")
         self.arm_names = arm_names
-        self.steps_per_tick = max(1, round(cfg.control_period / cell.timestep))
-        dt = self.steps_per_tick * cell.timestep
+        dt = backend.control_period
 
         base = controller or ArmControllerConfig()
         if controller is None:
@@ -144,7 +157,7 @@ class Session:
         self.controllers: dict[str, ArmController] = {}
         self._meas_kin: dict[str, ArmKinematics] = {}
         self.compensation: dict[str, ToolLoadCompensation] = {}
-        for mount in cell.config.arms:
+        for mount in backend.mounts:
             T_base = T_world_base_from_mount(mount.base_pos, mount.base_yaw)
             ccfg = base
             if mount.name == cfg.disassembly_arm and not cfg.hybrid:
@@ -161,7 +174,7 @@ class Session:
 
         self.log = PhaseLog(Phase.FIXATION_APPROACH if cfg.dual_arm else Phase.DISASSEMBLY_APPROACH)
         self.active_arm = cfg.fixation_arm if cfg.dual_arm else cfg.disassembly_arm
-        self.t0 = cell.t
+        self.t0 = backend.t
         self._estop = False
         self._stopped = False
         self._view_candidates: dict[str, tuple[Candidate, ...]] = {}
@@ -178,8 +191,8 @@ class Session:
         self._last_cmd: dict[str, ArmCommand] = {}
         self._hold_T: dict[str, F64] = {}
         self._p_seat = self._relative_pose(cfg.target_part)
-        p0, q0 = cell.body_pose(cfg.fixation_part)
-        self._p0, self._q0 = p0, q0
+        T0 = backend.part_pose(affordances[cfg.fixation_part].body)
+        self._p0, self._q0 = T0[:3, 3].copy(), matrix_to_quat(T0[:3, :3])
         self._dev_t: list[float] = []
         self._dev: list[float] = []
         self.peak_force = dict.fromkeys(arm_names, 0.0)
@@ -191,9 +204,13 @@ class Session:
         self.last_wrenches: dict[str, F64] = {}
         self.last_view: OperatorView | None = None
         self.notes: list[str] = []
-        self._T_part0 = {p: cell.T_world_body(a.body) for p, a in affordances.items()}
+        self._T_part0 = {p: backend.part_pose(a.body) for p, a in affordances.items()}
+        # Without part tracking: the release is seen as the pulling arm moving off with the
+        # wrist force gone (the pull's peak force, and where the pull started).
+        self._pull_peak = 0.0
+        self._pull_start_p: F64 | None = None
         for name in arm_names:
-            st = cell.arms[name].read_state()
+            st = backend.arms[name].read_state()
             self._meas_kin[name].update(st.q)  # so view() is right before the first tick
             self.controllers[name].reset(st)
             self._hold_T[name] = self.controllers[name].T_world_cmd.copy()
@@ -211,7 +228,7 @@ class Session:
             part = self._part_for(arm)
             a = self.affordances[part]
             T_tcp = self._candidates_world(part) @ T_FLANGE_TCP
-            q = self.cell.arms[arm].read_state().q
+            q = self.backend.arms[arm].read_state().q
             mask = reachable_mask(
                 self.controllers[arm].kin, q, T_tcp, pregrasp_distance=self.config.pregrasp_distance
             )
@@ -229,8 +246,20 @@ class Session:
             }
 
     @property
+    def cell(self) -> SimCell:
+        """The simulated cell under this session (a hardware session has none)."""
+        if self._sim is None:
+            raise ConfigError("this session runs on hardware: there is no simulated cell")
+        return self._sim
+
+    @property
+    def steps_per_tick(self) -> int:
+        """Simulation steps per control tick (1 on hardware)."""
+        return self.backend.steps_per_tick if isinstance(self.backend, SimBackend) else 1
+
+    @property
     def t(self) -> float:
-        return self.cell.t - self.t0
+        return self.backend.t - self.t0
 
     @property
     def phase(self) -> Phase:
@@ -245,10 +274,12 @@ class Session:
         self.log.fail(self.t, reason, note)
 
     def _relative_pose(self, part: str) -> F64:
-        """The target part's pose in the fixation part's frame (its seat), ground truth."""
+        """The target part's pose in the fixation part's frame (its seat), as the backend
+        knows them (nominal poses when nothing tracks the parts)."""
         body = self.affordances[part].body if part in self.affordances else part
         fix = self.affordances[self.config.fixation_part].body
-        return transform_inverse(self.cell.T_world_body(fix)) @ self.cell.T_world_body(body)
+        b = self.backend
+        return transform_inverse(b.part_pose(fix)) @ b.part_pose(body)
 
     def _candidates_world(self, part: str) -> F64:
         """(n, 4, 4) gripper (flange) candidates where the system believes the part is: its
@@ -267,11 +298,9 @@ class Session:
         c = self.config
         return c.fixation_part if (c.dual_arm and arm == c.fixation_arm) else c.target_part
 
-    def _T_part_tcp(self, arm: str, body: str) -> F64:
-        """Ground truth: the TCP of `arm` in the frame of `body`."""
-        return transform_inverse(self.cell.T_world_body(body)) @ self.cell.T_world_site(
-            f"{arm}/tcp"
-        )
+    def _T_part_tcp(self, arm: str, body: str) -> F64 | None:
+        """The TCP of `arm` in the frame of `body` where the backend measures it, else None."""
+        return self.backend.grasp_pose(arm, body)
 
     def _tcp(self, arm: str) -> F64:
         """Measured TCP pose from the controller's own kinematics of the measured joints."""
@@ -320,7 +349,7 @@ class Session:
             a = self.affordances[part]
             if a.opening is not None:
                 # Pre-shape: open only as wide as the planner checked, before moving in.
-                g = self.cell.grippers[arm]
+                g = self.backend.grippers[arm]
                 g.move(float(a.opening[index]) + 0.004, g.max_speed, g.min_force)
         self._grasp = _Grasp(arm, part, T, t_stage=self.t)
         self._attempts += 1
@@ -332,7 +361,7 @@ class Session:
         self.log.go(self.t, dst, f"{arm} -> {part} ({how})")
         if how == "hand":  # no alignment: close where the hand is
             self._grasp.stage = _GraspStage.CLOSE
-            g = self.cell.grippers[arm]
+            g = self.backend.grippers[arm]
             g.move(0.0, self.config.grip_speed, g.min_force)
 
     def _approach(self, hand: HandCommand, T_target: F64 | None) -> None:
@@ -379,7 +408,7 @@ class Session:
         c = self.config
         now = self.t
         meas = self._tcp(g.arm)
-        gripper = self.cell.grippers[g.arm]
+        gripper = self.backend.grippers[g.arm]
         target = self._grasp_target()
         ep = float(np.linalg.norm(meas[:3, 3] - target[:3, 3]))
         er = quat_angle(matrix_to_quat(meas[:3, :3]), matrix_to_quat(target[:3, :3]))
@@ -414,6 +443,7 @@ class Session:
         elif g.stage is _GraspStage.SETTLE and now - g.t_stage >= c.monitors.settle_time:
             body = self.affordances[g.part].body
             g.T_part_tcp = self._T_part_tcp(g.arm, body)
+            g.width = gripper.read_state().width
             self._held[g.arm] = g
             self._grasp = None
             if self.phase is Phase.FIXATION_GRASP:
@@ -426,6 +456,7 @@ class Session:
             else:
                 # Tare with the part in the hand: from now on the wrench is the pull alone.
                 self._tare(g.arm)
+                self._pull_start_p = self._tcp(g.arm)[:3, 3].copy()
                 self.controllers[g.arm].set_mode(ArmMode.HYBRID if c.hybrid else ArmMode.POSITION)
                 self._clutch.release()
                 self.log.go(now, Phase.PULL, "hybrid" if c.hybrid else "position")
@@ -433,7 +464,7 @@ class Session:
     def _grasp_failed(self, why: str) -> None:
         g = self._grasp
         assert g is not None
-        self.cell.grippers[g.arm].open()
+        self.backend.grippers[g.arm].open()
         self._grasp = None
         self.notes.append(
             f"t={self.t:.2f}s grasp attempt {self._attempts} on {g.part} failed: {why}"
@@ -456,19 +487,39 @@ class Session:
             self._selector.reset()
 
     def _tare(self, arm: str) -> None:
-        st = self.cell.arms[arm].read_state()
+        st = self.backend.arms[arm].read_state()
         self._meas_kin[arm].update(st.q)
         self.compensation[arm].tare(st.wrench_mount, self._meas_kin[arm].T_world_ft()[:3, :3])
 
+    def _released(self) -> tuple[bool, float]:
+        """(is the target part off, how far it has moved [m]). Tracked parts: off its seat
+        by release_distance (and no hook engaged, where the hooks are known). Untracked
+        (hardware): the pulling arm has carried the grasp release_distance from where the
+        pull started and the wrist force has fallen to RELEASE_FORCE_FRACTION of the pull's
+        peak (or RELEASE_FORCE_FLOOR): the hooks let go."""
+        c = self.config
+        if self.backend.tracks_parts:
+            rel = self._relative_pose(c.target_part)
+            moved = float(np.linalg.norm(rel[:3, 3] - self._p_seat[:3, 3]))
+            hooks_free = True
+            if self.hook_truth is not None:
+                states = self.hook_truth().states
+                hooks_free = all(s != "engaged" for s in states.values())
+            return moved > c.release_distance and hooks_free, moved
+        arm = c.disassembly_arm
+        w = self.last_wrenches.get(arm)
+        if w is None or self._pull_start_p is None:
+            return False, 0.0
+        f = float(np.linalg.norm(w[:3]))
+        self._pull_peak = max(self._pull_peak, f)
+        moved = float(np.linalg.norm(self._tcp(arm)[:3, 3] - self._pull_start_p))
+        slack = f <= max(RELEASE_FORCE_FRACTION * self._pull_peak, RELEASE_FORCE_FLOOR)
+        return moved > c.release_distance and slack, moved
+
     def _check_release(self) -> None:
         c = self.config
-        rel = self._relative_pose(c.target_part)
-        moved = float(np.linalg.norm(rel[:3, 3] - self._p_seat[:3, 3]))
-        hooks_free = True
-        if self.hook_truth is not None:
-            states = self.hook_truth().states
-            hooks_free = all(s != "engaged" for s in states.values())
-        if self._released_at is None and moved > c.release_distance and hooks_free:
+        off, moved = self._released()
+        if self._released_at is None and off:
             self._released_at = self.t
             self.log.go(self.t, Phase.RELEASED, f"{c.target_part} off by {moved * 1000:.0f} mm")
             # The part is free: nothing left to comply with. Hold it rigidly (a compliant
@@ -487,9 +538,16 @@ class Session:
             self.log.fail(now, Failure.ESTOP)
             return
         for name in self.arm_names:
-            arm = self.cell.arms[name]
-            R = self.cell.T_world_site(arm.ft_site)[:3, :3]
-            load = arm.exact_mount_wrench() - self.compensation[name].weight_wrench(R)
+            exact = self.backend.mount_load(name)
+            if exact is not None:
+                w, R = exact
+            else:
+                # What hardware has: the wrist sensor's reading, less the gripper's weight.
+                st = self.backend.arms[name].read_state()
+                kin = self._meas_kin[name]
+                kin.update(st.q)
+                w, R = st.wrench_mount, kin.T_world_ft()[:3, :3]
+            load = w - self.compensation[name].weight_wrench(R)
             f = float(np.linalg.norm(load[:3]))
             tq = float(np.linalg.norm(load[3:]))
             self.peak_force[name] = max(self.peak_force[name], f)
@@ -507,11 +565,24 @@ class Session:
                 )
                 return
         for name, g in self._held.items():
-            if g.T_part_tcp is None:
+            T_now = self._T_part_tcp(name, self.affordances[g.part].body)
+            if g.T_part_tcp is None or T_now is None:
+                # No part tracking: the fingers closing on from where the grasp settled
+                # means the part slid out from between them. (The object-detected flag
+                # flickers while pads creep under load: it is not a slip signal.)
+                gs = self.backend.grippers[name].read_state()
+                closed_by = g.width - gs.width
+                if closed_by > SLIP_WIDTH:
+                    self.log.fail(
+                        now,
+                        Failure.SLIPPED,
+                        f"{g.part} lost by the {name} gripper: it closed by "
+                        f"{closed_by * 1000:.1f} mm since the grasp",
+                    )
+                    return
                 continue
             # Slip is measured at the grasp: how far the TCP has moved over the part's
             # surface, and how far the part has turned in the fingers.
-            T_now = self._T_part_tcp(name, self.affordances[g.part].body)
             d = float(np.linalg.norm(T_now[:3, 3] - g.T_part_tcp[:3, 3]))
             a = quat_angle(matrix_to_quat(T_now[:3, :3]), matrix_to_quat(g.T_part_tcp[:3, :3]))
             if d > m.slip_distance or a > m.slip_angle:
@@ -544,7 +615,7 @@ class Session:
         states: dict[str, ArmState] = {}
         wrenches: dict[str, F64] = {}
         for name in self.arm_names:
-            st = self.cell.arms[name].read_state()
+            st = self.backend.arms[name].read_state()
             states[name] = st
             kin = self._meas_kin[name]
             kin.update(st.q)
@@ -600,23 +671,27 @@ class Session:
             cmd = self.controllers[name].tick(
                 now, T, states[name], wrenches[name], target_time=stamp
             )
-            self.cell.arms[name].send_joint_command(cmd.q)
+            self.backend.arms[name].send_joint_command(cmd.q)
             commands[name] = cmd
         self._last_cmd = commands
         if self.recorder is not None and self.recorder.due(now):
             self._record(now, states, wrenches, commands, hand)
-        self.cell.step(self.steps_per_tick)
+        self.backend.advance()
         self._monitor(commands)
-        if not self._dev_t or now - self._dev_t[-1] >= c.record_period - 1e-9:
-            p, q = self.cell.body_pose(self.affordances[c.fixation_part].body)
+        if self.backend.tracks_parts and (
+            not self._dev_t or now - self._dev_t[-1] >= c.record_period - 1e-9
+        ):
+            T = self.backend.part_pose(self.affordances[c.fixation_part].body)
             self._dev_t.append(now)
-            self._dev.append(pose_deviation(self._p0, self._q0, p, q))
+            self._dev.append(
+                pose_deviation(self._p0, self._q0, T[:3, 3], matrix_to_quat(T[:3, :3]))
+            )
         if self.phase.terminal and not self._stopped:
             # The session is over (done or failed): every arm stops where it is now, rather
             # than running out its last commanded motion.
             self._stopped = True
             for name in self.arm_names:
-                self.cell.arms[name].hold()
+                self.backend.arms[name].hold()
         if self.on_tick is not None:
             self.on_tick(self)
 
@@ -632,7 +707,7 @@ class Session:
         s: dict[str, Any] = {}
         for name in self.arm_names:
             st, cmd = states[name], commands[name]
-            g = self.cell.grippers[name].read_state()
+            g = self.backend.grippers[name].read_state()
             s[f"obs/{name}/q"] = st.q
             s[f"obs/{name}/dq"] = st.dq
             s[f"obs/{name}/wrench_world"] = wrenches[name]
@@ -646,9 +721,10 @@ class Session:
         )
         s["obs/hand/grip_closed"] = float(hand.grip_closed)
         s["obs/phase"] = float(list(Phase).index(self.phase))
-        for part, a in self.affordances.items():
-            p, q = self.cell.body_pose(a.body)
-            s[f"truth/{part}/pose"] = np.concatenate([p, q])
+        if self.backend.tracks_parts:
+            for part, a in self.affordances.items():
+                T = self.backend.part_pose(a.body)
+                s[f"truth/{part}/pose"] = np.concatenate([T[:3, 3], matrix_to_quat(T[:3, :3])])
         self.recorder.record(now, s)
 
     # ------------------------------------------------------------------ running
@@ -686,7 +762,7 @@ class Session:
         return {
             "method": c.method,
             "seed": self.seed,
-            "control_period_s": self.steps_per_tick * self.cell.timestep,
+            "control_period_s": self.backend.control_period,
             "arms": self.arm_names,
             "fixation_arm": c.fixation_arm if c.dual_arm else None,
             "disassembly_arm": c.disassembly_arm,
