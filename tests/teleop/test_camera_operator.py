@@ -366,7 +366,7 @@ def test_teleop_help_has_an_example(cli):
 @pytest.mark.parametrize(
     ("args", "message"),
     [
-        (["--robot", "iiwa"], "not wired into the teleoperation session"),
+        (["--robot", "iiwa"], "needs --cell FILE"),
         (["--gripper", "hande"], "cell_config.py"),
         (["--robot", "ur5"], "use one of sim, iiwa"),
         (["--method", "magic"], "proposed"),

@@ -1,8 +1,14 @@
-"""`unsnap teleop`: live teleoperation of the simulated cell from a camera (or a recorded
-camera sequence), with the browser viewer by default.
+"""`unsnap teleop`: live teleoperation from a camera (or a recorded camera sequence) of the
+simulated cell, with the browser viewer by default, or of the hardware cell of a cell file
+(`--robot iiwa --gripper hande --cell FILE`: iiwa over FRI, Hand-E over Modbus), headless.
 
 The session is paced to the wall clock (a human hand drives it); a finite recording that
 runs out, or a camera that fails, ends the session as "operator stream lost".
+
+On hardware the viewer is not offered: it draws the session's MuJoCo model and body poses,
+which a hardware session does not have (nothing tracks the parts). The hardware devices are
+built (and pyFRI looked for) before the camera is opened, and connected only once the
+camera has delivered its first frame, so the session's clock starts with the operator.
 """
 
 from __future__ import annotations
@@ -22,11 +28,12 @@ from unsnap.teleop.phases import Failure, Phase
 if TYPE_CHECKING:  # heavy (MuJoCo, MediaPipe's deps): imported when the command runs
     from unsnap.perception.camera import CameraSource
     from unsnap.teleop.camera_operator import CameraOperator
+    from unsnap.teleop.hardware import HardwareCell
     from unsnap.teleop.session import Session, SessionResult
 
 EXIT_SUCCESS = 0
 EXIT_FAILED = 1  # the session ran and failed (timeout, e-stop, overload, stream lost, ...)
-EXIT_USAGE = 2  # bad option, camera or calibration unusable, backend not available
+EXIT_USAGE = 2  # bad option, camera, calibration or cell file unusable, backend not available
 
 FIRST_FRAME_TIMEOUT_S = 15.0
 """Give up when the camera delivers no tracked frame this long after starting [s]."""
@@ -134,6 +141,38 @@ def _report(result: SessionResult, operator: CameraOperator, echo: Callable[[str
         echo(f"peak mount force, {arm}: {f:.1f} N")
 
 
+def _hardware_cell(robot: str, gripper: str, cell: Path | None, headless: bool) -> HardwareCell:
+    """The devices of `--cell` for `--robot iiwa --gripper hande`, built, not connected;
+    ConfigError / FRIBindingsMissingError name the option or field that is wrong."""
+    from unsnap.teleop.hardware import HardwareCell, check_backends
+
+    problems = []
+    try:
+        check_backends(robot, gripper)
+    except ConfigError as e:
+        problems.append(f"--robot {robot} --gripper {gripper}: {e}")
+    if cell is None:
+        problems.append(
+            "the hardware needs --cell FILE, the hardware cell file (an example: "
+            "EXAMPLE_CELL_YAML in src/unsnap/robots/cell_config.py)"
+        )
+    if not headless:
+        problems.append("the viewer draws the simulated cell only: on hardware add --headless")
+    if problems or cell is None:
+        raise ConfigError("; ".join(problems))
+    return HardwareCell.from_cell(cell, robot=robot, gripper=gripper)
+
+
+def _report_pacing(session: Session, echo: Callable[[str], None]) -> None:
+    stats = getattr(session.backend, "stats", None)
+    if stats is not None:
+        period_ms = session.backend.control_period * 1000
+        echo(
+            f"pacing: {stats.ticks} ticks of {period_ms:g} ms, {stats.overruns} late by more "
+            f"than a period (worst {stats.worst_lateness * 1000:.1f} ms)"
+        )
+
+
 def teleop(
     camera: str = typer.Option(
         ...,
@@ -149,32 +188,53 @@ def teleop(
         help="proposed (dual arm, hybrid), comparison (single arm, hybrid) or baseline "
         "(single arm, position).",
     ),
-    headless: bool = typer.Option(False, "--headless", help="Run without the browser viewer."),
+    headless: bool = typer.Option(
+        False, "--headless", help="Run without the browser viewer (required on hardware)."
+    ),
     port: int = typer.Option(8080, help="Viewer port (loopback)."),
     seed: int = typer.Option(0, help="Seed of the simulated cell's sensor noise."),
     timeout: float = typer.Option(
         120.0, min=1.0, max=3600.0, help="Give up after this much session time, in seconds."
     ),
     robot: str = typer.Option(
-        "sim", help="Arm backend: sim (iiwa is not wired into the session yet)."
+        "sim",
+        help="Arm backend: sim (the simulated cell) or iiwa (KUKA iiwa over FRI, needs --cell "
+        "and the pyFRI bindings, built by you: see README).",
     ),
     gripper: str = typer.Option(
-        "sim", help="Gripper backend: sim (hande is not wired into the session yet)."
+        "sim",
+        help="Gripper backend: sim, or hande (Robotiq Hand-E over Modbus, needs --cell). "
+        "A simulated gripper needs simulated arms; Hand-Es on simulated arms are not "
+        "supported yet.",
+    ),
+    cell: Path | None = typer.Option(
+        None,
+        help="The hardware cell file (YAML: each arm's base pose, FRI and Modbus settings; "
+        "example in src/unsnap/robots/cell_config.py). Required for --robot iiwa "
+        "--gripper hande, not used with sim.",
     ),
 ) -> None:
-    """Teleoperate the simulated cell with your hand in front of an RGB-D camera.
+    """Teleoperate the cell with your hand in front of an RGB-D camera.
 
     The hand tracker turns each frame into a hand pose in the world (T_world_cam).
     The session clutches hand motion onto the active gripper, fixation arm first.
     Grasps snap to the candidates in reach; a lost hand makes the arm hold still.
     A recording folder plays at its recorded pace; its end ends the session.
 
+    By default the simulated cell runs; --robot iiwa --gripper hande --cell FILE
+    drives the real arms and grippers of the cell file instead, headless (tested
+    against a fake FRI client and a simulated Hand-E only).
+
     Exit status: 0 the part came off; 1 the session failed (timeout, e-stop,
-    overload, camera stream ended); 2 a usage error (option, camera, calibration).
+    overload, camera stream ended); 2 a usage error (option, camera, calibration,
+    cell file, missing pyFRI).
 
     Example: unsnap teleop --camera orbbec --calibration calib/camera.yaml
 
     Example (recorded): unsnap teleop --camera runs/cam01 --headless --timeout 30
+
+    Example (hardware): unsnap teleop --camera realsense --robot iiwa --gripper hande
+    --cell cell.yaml --headless
     """
     from unsnap.experiments.methods import resolve_methods
     from unsnap.teleop.build import build_session
@@ -188,22 +248,27 @@ def teleop(
         allowed = _HARDWARE[name]
         if value not in allowed:
             raise fail(f"--{name} {value!r}: use one of {', '.join(allowed)}")
-        if value != "sim":
-            raise fail(
-                f"--{name} {value}: the hardware cell (src/unsnap/robots/cell_config.py, "
-                "build_backends for iiwa over FRI and Hand-E over Modbus) is not wired into "
-                "the teleoperation session yet; the session drives the simulated cell only. "
-                "Use --robot sim --gripper sim."
-            )
     try:
         (spec,) = resolve_methods([method])
     except UnsnapError as e:
         raise fail(f"--method {method!r}: {e}") from None
+    hw: HardwareCell | None = None
+    if (robot, gripper) == ("sim", "sim"):
+        if cell is not None:
+            raise fail(
+                "--cell is read with --robot iiwa --gripper hande only; the simulated cell "
+                "stands at its built-in base poses"
+            )
+    else:
+        try:  # before the camera: fail fast, and before touching any device
+            hw = _hardware_cell(robot, gripper, cell, headless)
+        except UnsnapError as e:
+            raise fail(str(e)) from None
     try:
         cam = open_teleop_camera(camera)
         operator = CameraOperator(cam, calibration=calibration)
         cfg = spec.session_config(timeout=timeout)
-        session = build_session(cfg, seed=seed, operator=operator)
+        session = None if hw is not None else build_session(cfg, seed=seed, operator=operator)
     except UnsnapError as e:
         raise fail(str(e)) from None
 
@@ -216,6 +281,14 @@ def teleop(
         if not operator.wait_first_frame(FIRST_FRAME_TIMEOUT_S):
             why = f": {operator.error}" if operator.error is not None else ""
             raise fail(f"camera {camera!r} gave no frame within {FIRST_FRAME_TIMEOUT_S:g} s{why}")
+        if hw is not None:
+            from unsnap.teleop.hardware import build_hardware_session
+
+            try:  # connects every device or none, waits for the FRI sessions to command
+                session = build_hardware_session(hw, cfg, operator, seed=seed)
+            except UnsnapError as e:
+                raise fail(f"--cell {cell}: {e}") from None
+        assert session is not None
         if not headless:
             from unsnap.assembly.builtin import load_builtin
             from unsnap.viz.sources import hooks_from_assembly
@@ -231,12 +304,15 @@ def teleop(
             typer.echo(f"viewer: {viewer.url}")
             bridge = camera_session_viewer(session, viewer, operator)
             bridge.attach()
+        where = "the simulated cell" if hw is None else f"the hardware cell {cell}"
         typer.echo(
-            f"unsnap teleop: method {cfg.method}, camera {camera}, "
+            f"unsnap teleop: method {cfg.method} on {where}, camera {camera}, "
             f"T_world_cam from {calibration or 'the default pose'}; show your hand"
         )
         result = run_realtime(session, operator)
         _report(result, operator, typer.echo)
+        if hw is not None:
+            _report_pacing(session, typer.echo)
         if viewer is not None and bridge is not None:
             # Frames go at the viewer's rate, so the last tick may not be among them.
             viewer.submit(bridge.frame())
@@ -245,4 +321,6 @@ def teleop(
         operator.close()
         if viewer is not None:
             viewer.close()
+        if hw is not None:
+            hw.disconnect()
     raise typer.Exit(EXIT_SUCCESS if result.success else EXIT_FAILED)
