@@ -17,7 +17,7 @@ from dataclasses import replace
 import numpy as np
 import pytest
 
-from unsnap.errors import ConfigError
+from unsnap.errors import ConfigError, HardwareError
 from unsnap.experiments.methods import PROPOSED
 from unsnap.robots.sim.cell import ArmMount
 from unsnap.teleop.backend import HardwareBackend, SimBackend
@@ -85,6 +85,66 @@ def test_fingers_closing_past_the_grasp_are_a_slip_without_tracking(monkeypatch)
     assert 2.5 < float(m.group(1)) < 3.5  # the 3 mm, less what the pads crept meanwhile
 
 
+def _at_pull(ground_truth: bool = False):
+    s = build_session(PROPOSED.session_config(timeout=20.0), seed=SEED, ground_truth=ground_truth)
+    while s.phase is not Phase.PULL:
+        assert not s.phase.terminal, s.result().summary()
+        s.tick()
+    return s
+
+
+def test_a_stale_arm_mid_pull_ends_in_a_hardware_fault_with_the_other_arm_holding(
+    monkeypatch,
+):
+    # The pulling arm's state stream goes stale (what IiwaFRI raises when FRI stops
+    # answering): the session fails with the device's own message, and the fixation arm,
+    # still answering, holds still.
+    s = _at_pull()
+    arm = s.backend.arms["right"]
+
+    def stale():
+        raise HardwareError("right: FRI state is 0.120 s old (limit 0.05 s)")
+
+    monkeypatch.setattr(arm, "read_state", stale)
+    monkeypatch.setattr(arm, "hold", stale)
+    s.tick()
+    assert s.phase is Phase.FAILED and s.log.failure is Failure.HARDWARE_FAULT
+    assert s.log.transitions[-1].note == "right: FRI state is 0.120 s old (limit 0.05 s)"
+    assert any("right: could not hold" in n for n in s.notes)
+    q0 = s.backend.arms["left"].read_state().q.copy()
+    s.cell.run_for(0.3)
+    assert np.abs(s.backend.arms["left"].read_state().q - q0).max() < 0.01
+
+
+def test_an_abort_mid_reach_holds_every_arm():
+    # A transport or the camera loop ends the session from outside (no further tick)
+    # while the pulling arm reaches for the cover: it must stop, not run out its last
+    # streamed motion.
+    s = build_session(PROPOSED.session_config(timeout=20.0), seed=SEED, ground_truth=False)
+    while s.phase is not Phase.DISASSEMBLY_APPROACH:
+        assert not s.phase.terminal, s.result().summary()
+        s.tick()
+    for _ in range(300):
+        s.tick()
+    assert np.abs(s.backend.arms["right"].read_state().dq).max() > 0.1  # moving
+    s.abort(Failure.OPERATOR_LOST, "the camera stream ended")
+    assert s.phase is Phase.FAILED
+    q0 = {a: s.backend.arms[a].read_state().q.copy() for a in s.arm_names}
+    s.cell.run_for(0.3)
+    moved = {a: np.abs(s.backend.arms[a].read_state().q - q0[a]).max() for a in s.arm_names}
+    assert max(moved.values()) < 0.01, moved
+
+
+def test_a_gripper_fault_ends_in_a_hardware_fault(monkeypatch):
+    s = _at_pull()
+    g = s.backend.grippers["left"]
+    real = g.read_state
+    monkeypatch.setattr(g, "read_state", lambda: replace(real(), fault="gFLT 0x0A: overheat"))
+    s.tick()
+    assert s.log.failure is Failure.HARDWARE_FAULT
+    assert s.log.transitions[-1].note == "left gripper: gFLT 0x0A: overheat"
+
+
 # ---------------------------------------------------------------------- the pacer
 
 
@@ -117,19 +177,23 @@ def _backend(clock: _Clock, period: float = 0.004) -> HardwareBackend:
 def test_the_pacer_waits_for_each_period_boundary():
     clock = _Clock()
     b = _backend(clock)
-    clock.now += 0.001  # the tick's own work took 1 ms
+    clock.now += 1.5  # set-up before the first tick (the session's reachability IK)
+    b.advance()  # starts the schedule: not a late tick
+    assert clock.slept == [] and b.stats.overruns == 0
+    clock.now += 0.001  # the next tick's own work took 1 ms
     b.advance()
     assert clock.slept == [pytest.approx(0.003)]
     clock.now += 0.0035
     b.advance()
     assert clock.slept[-1] == pytest.approx(0.0005)
-    assert b.t == pytest.approx(0.008)
-    assert b.stats.ticks == 2 and b.stats.overruns == 0
+    assert b.t == pytest.approx(1.508)
+    assert b.stats.ticks == 3 and b.stats.overruns == 0
 
 
 def test_a_late_tick_restarts_the_schedule_without_a_burst_of_catch_up_ticks():
     clock = _Clock()
     b = _backend(clock)
+    b.advance()
     clock.now += 0.05  # a 50 ms stall (12 periods)
     b.advance()
     assert clock.slept == [] and b.stats.overruns == 1

@@ -143,9 +143,10 @@ class HardwareBackend:
     arms, grippers: name -> connected `Robot` / `Gripper`; mounts: their base poses;
     part_poses: body -> (4, 4) nominal pose of each part in the world (nothing tracks the
     parts); control_period [s]; clock/sleep: injectable for tests.
-    `advance()` sleeps until the next period boundary; a tick that ends more than one
-    period late restarts the schedule from now (no burst of catch-up ticks) and counts as
-    an overrun.
+    `advance()` sleeps until the next period boundary; the first call starts the schedule
+    (whatever ran before it, such as the session's set-up, is not a late tick). A tick that
+    ends more than one period late restarts the schedule from now (no burst of catch-up
+    ticks) and counts as an overrun.
     """
 
     def __init__(
@@ -177,7 +178,7 @@ class HardwareBackend:
         self._clock = clock
         self._sleep = sleep
         self._t0 = clock()
-        self._next = self._t0 + self._period
+        self._next: float | None = None
         self.stats = PacerStats()
 
     @property
@@ -206,8 +207,11 @@ class HardwareBackend:
 
     def advance(self) -> None:
         now = self._clock()
-        late = now - self._next
         self.stats.ticks += 1
+        if self._next is None:
+            self._next = now + self._period
+            return
+        late = now - self._next
         if late > self._period:
             self.stats.overruns += 1
             self.stats.worst_lateness = max(self.stats.worst_lateness, late)

@@ -32,6 +32,7 @@ class Failure(enum.Enum):
     TIMEOUT = "timeout"
     ESTOP = "operator e-stop"
     OPERATOR_LOST = "operator stream lost"
+    HARDWARE_FAULT = "hardware fault"  # a device stale, disconnected or reporting a fault
 
 
 @dataclass(frozen=True)

@@ -24,7 +24,7 @@ from unsnap.control.arm_controller import ArmCommand, ArmController, ArmControll
 from unsnap.control.kinematics import ArmKinematics, T_world_base_from_mount
 from unsnap.control.modes import ArmMode
 from unsnap.control.wrench_guard import GuardAction
-from unsnap.errors import ConfigError
+from unsnap.errors import ConfigError, HardwareError
 from unsnap.geometry.se3 import (
     F64,
     matrix_to_quat,
@@ -270,8 +270,11 @@ class Session:
         self._estop = True
 
     def abort(self, reason: Failure, note: str = "") -> None:
-        """End the session now as failed for `reason` (e.g. OPERATOR_LOST from a transport)."""
+        """End the session now as failed for `reason` (e.g. OPERATOR_LOST from a transport);
+        every arm holds still."""
         self.log.fail(self.t, reason, note)
+        if not self._stopped:
+            self._hold_all()
 
     def _relative_pose(self, part: str) -> F64:
         """The target part's pose in the fixation part's frame (its seat), as the backend
@@ -564,6 +567,10 @@ class Session:
                     now, Failure.RANGE_OF_MOTION, f"{name} at a joint limit or singularity"
                 )
                 return
+            fault = self.backend.grippers[name].read_state().fault
+            if fault:
+                self.log.fail(now, Failure.HARDWARE_FAULT, f"{name} gripper: {fault}")
+                return
         for name, g in self._held.items():
             T_now = self._T_part_tcp(name, self.affordances[g.part].body)
             if g.T_part_tcp is None or T_now is None:
@@ -608,8 +615,27 @@ class Session:
     # ------------------------------------------------------------------ the tick
 
     def tick(self) -> None:
+        """One control tick. A device that fails (stale, disconnected, faulted) ends the
+        session as HARDWARE_FAULT with every arm that still answers holding still."""
         if self.phase.terminal:
             return
+        try:
+            self._tick()
+        except HardwareError as e:
+            self.log.fail(self.t, Failure.HARDWARE_FAULT, str(e))
+            self._hold_all()
+
+    def _hold_all(self) -> None:
+        """Every arm stops where it is now (a failing one is skipped: its own adapter
+        stops it when its stream ends)."""
+        self._stopped = True
+        for name in self.arm_names:
+            try:
+                self.backend.arms[name].hold()
+            except HardwareError as e:
+                self.notes.append(f"t={self.t:.2f}s {name}: could not hold: {e}")
+
+    def _tick(self) -> None:
         c = self.config
         now = self.t
         states: dict[str, ArmState] = {}
@@ -689,9 +715,7 @@ class Session:
         if self.phase.terminal and not self._stopped:
             # The session is over (done or failed): every arm stops where it is now, rather
             # than running out its last commanded motion.
-            self._stopped = True
-            for name in self.arm_names:
-                self.backend.arms[name].hold()
+            self._hold_all()
         if self.on_tick is not None:
             self.on_tick(self)
 
