@@ -177,6 +177,7 @@ class Session:
         self.t0 = backend.t
         self._estop = False
         self._stopped = False
+        self._asking_operator = False
         self._view_candidates: dict[str, tuple[Candidate, ...]] = {}
         self._view_arrows: tuple[Arrow, ...] = ()
         self._grasp: _Grasp | None = None
@@ -622,6 +623,9 @@ class Session:
         try:
             self._tick()
         except HardwareError as e:
+            if self._asking_operator:
+                self._asking_operator = False
+                raise
             self.log.fail(self.t, Failure.HARDWARE_FAULT, str(e))
             self._hold_all()
 
@@ -651,7 +655,9 @@ class Session:
         self.last_wrenches = wrenches
         view = self.view()
         self.last_view = view
+        self._asking_operator = True  # its errors are the caller's (a transport's), not a device's
         hand = self.operator.act(view)
+        self._asking_operator = False
         self.last_hand = hand
         T_hand = (
             hand.T_world_target
