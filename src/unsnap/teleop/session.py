@@ -4,13 +4,13 @@ Per control tick: read both arms, compensate and rotate the wrist wrenches, show
 operator the scene (`OperatorView`) and take the hand command, run the phase logic
 (approach -> snap to a grasp candidate -> align and grasp -> lock / pull), tick each arm's
 controller, send the joint commands, advance the simulation and run the monitors (slip,
-mount overload, range of motion, snap-fit damage, timeout, e-stop). Every piece it calls
-lives in its own module; this file only sequences them.
+mount overload, range of motion, snap-fit damage, timeout, e-stop: teleop/monitors.py).
+Every piece it calls lives in its own module (the grasp staging in teleop/grasping.py);
+this file only sequences them.
 """
 
 from __future__ import annotations
 
-import enum
 import math
 import time
 from collections.abc import Callable
@@ -25,19 +25,15 @@ from unsnap.control.kinematics import ArmKinematics, T_world_base_from_mount
 from unsnap.control.modes import ArmMode
 from unsnap.control.wrench_guard import GuardAction
 from unsnap.errors import ConfigError, HardwareError
-from unsnap.geometry.se3 import (
-    F64,
-    matrix_to_quat,
-    pose_deviation,
-    quat_angle,
-    transform_inverse,
-)
+from unsnap.geometry.se3 import F64, matrix_to_quat, pose_deviation, transform_inverse
 from unsnap.robots.base import ArmState
 from unsnap.robots.ft import ToolLoadCompensation
 from unsnap.robots.hande_geometry import HANDE
 from unsnap.robots.sim.sim import SimCell
 from unsnap.teleop.backend import CellBackend, SimBackend
+from unsnap.teleop.grasping import Grasp, backed_off, preshape
 from unsnap.teleop.mapping import Clutch
+from unsnap.teleop.monitors import HookTruth, Monitors
 from unsnap.teleop.phases import Failure, Phase, PhaseLog
 from unsnap.teleop.recorder import EpisodeRecorder
 from unsnap.teleop.result import SessionResult
@@ -49,9 +45,6 @@ T_FLANGE_TCP = HANDE.T_flange_tcp()
 # peak, or below the floor [N] (what a released part in the fingers leaves: its swing).
 RELEASE_FORCE_FRACTION = 0.3
 RELEASE_FORCE_FLOOR = 5.0
-# Slip without part tracking: the fingers closed by more than this [m] since the grasp
-# settled (the part slid out from between them).
-SLIP_WIDTH = 0.002
 T_TCP_FLANGE = transform_inverse(T_FLANGE_TCP)
 
 
@@ -74,33 +67,6 @@ class PartAffordance:
     arrows: tuple[Arrow, ...] = ()
     peak_force: float = math.nan
     opening: F64 | None = None  # (n,) [m] jaw opening the candidate was checked at
-
-
-@dataclass(frozen=True)
-class HookTruth:
-    """Ground truth of the snap-fits from the simulator (names -> state, force [N])."""
-
-    states: dict[str, str]
-    forces: dict[str, float]
-
-
-class _GraspStage(enum.Enum):
-    PREGRASP = "pregrasp"
-    INSERT = "insert"
-    CLOSE = "close"  # closing with the gripper's lowest force until both fingers touch
-    SQUEEZE = "squeeze"  # then squeezing with the grip force
-    SETTLE = "settle"
-
-
-@dataclass
-class _Grasp:
-    arm: str
-    part: str
-    T_world_tcp: F64
-    stage: _GraspStage = _GraspStage.PREGRASP
-    t_stage: float = 0.0
-    T_part_tcp: F64 | None = None  # where the grasp sits on the part, after settling
-    width: float = math.nan  # [m] the jaw opening once settled
 
 
 class Session:
@@ -180,8 +146,8 @@ class Session:
         self._asking_operator = False
         self._view_candidates: dict[str, tuple[Candidate, ...]] = {}
         self._view_arrows: tuple[Arrow, ...] = ()
-        self._grasp: _Grasp | None = None
-        self._held: dict[str, _Grasp] = {}
+        self._grasp: Grasp | None = None
+        self._held: dict[str, Grasp] = {}
         self._selector: GraspSelector | None = None
         self._selector_part = ""
         self._in_reach_since: float | None = None
@@ -196,10 +162,15 @@ class Session:
         self._p0, self._q0 = T0[:3, 3].copy(), matrix_to_quat(T0[:3, :3])
         self._dev_t: list[float] = []
         self._dev: list[float] = []
-        self.peak_force = dict.fromkeys(arm_names, 0.0)
-        self.peak_by_phase: dict[tuple[str, str], float] = {}
-        self.peak_torque = dict.fromkeys(arm_names, 0.0)
-        self.peak_hook = math.nan if hook_truth is None else 0.0
+        # The failure monitors and the peak loads they record (peak_force, ... below).
+        self.monitors = Monitors(
+            backend,
+            arm_names=arm_names,
+            compensation=self.compensation,
+            kinematics=self._meas_kin,
+            bodies={p: a.body for p, a in affordances.items()},
+            with_hooks=hook_truth is not None,
+        )
         self.last_hand: HandCommand | None = None
         # (6,) compensated external wrench per arm of the last tick [N, N m], world frame
         self.last_wrenches: dict[str, F64] = {}
@@ -245,6 +216,26 @@ class Session:
                 **self.affordances,
                 part: replace(a, T_part_gripper=a.T_part_gripper[mask], quality=a.quality[mask]),
             }
+
+    @property
+    def peak_force(self) -> dict[str, float]:
+        """Largest mount force per arm so far [N]."""
+        return self.monitors.peak_force
+
+    @property
+    def peak_torque(self) -> dict[str, float]:
+        """Largest mount torque per arm so far [N m]."""
+        return self.monitors.peak_torque
+
+    @property
+    def peak_by_phase(self) -> dict[tuple[str, str], float]:
+        """(arm, phase value) -> largest mount force in that phase so far [N]."""
+        return self.monitors.peak_by_phase
+
+    @property
+    def peak_hook(self) -> float:
+        """Largest single snap-fit force so far [N] (nan without hook truth)."""
+        return self.monitors.peak_hook
 
     @property
     def cell(self) -> SimCell:
@@ -348,14 +339,12 @@ class Session:
         part = self._part_for(arm)
         T = T_world_tcp.copy()
         if index is not None:
-            # Stop a little short of the planned depth: a margin from the surface behind.
-            T[:3, 3] -= self.config.insert_backoff * T[:3, 2]
+            # A planned candidate: stop a little short of its depth, pre-shape the jaws.
+            T = backed_off(T_world_tcp, self.config.insert_backoff)
             a = self.affordances[part]
             if a.opening is not None:
-                # Pre-shape: open only as wide as the planner checked, before moving in.
-                g = self.backend.grippers[arm]
-                g.move(float(a.opening[index]) + 0.004, g.max_speed, g.min_force)
-        self._grasp = _Grasp(arm, part, T, t_stage=self.t)
+                preshape(self.backend.grippers[arm], float(a.opening[index]))
+        self._grasp = Grasp(arm, part, T, t_stage=self.t)
         self._attempts += 1
         dst = (
             Phase.FIXATION_GRASP
@@ -364,9 +353,7 @@ class Session:
         )
         self.log.go(self.t, dst, f"{arm} -> {part} ({how})")
         if how == "hand":  # no alignment: close where the hand is
-            self._grasp.stage = _GraspStage.CLOSE
-            g = self.backend.grippers[arm]
-            g.move(0.0, self.config.grip_speed, g.min_force)
+            self._grasp.close(self.backend.grippers[arm], self.config.grip_speed)
 
     def _approach(self, hand: HandCommand, T_target: F64 | None) -> None:
         c = self.config
@@ -395,75 +382,41 @@ class Session:
         elif hand.grip_closed and T_target is not None:
             self._start_grasp(arm, self.controllers[arm].T_world_cmd, "hand")
 
-    def _grasp_target(self) -> F64:
-        g = self._grasp
-        assert g is not None
-        c = self.config
-        T = g.T_world_tcp
-        if g.stage is _GraspStage.PREGRASP:
-            T_pre = T.copy()
-            T_pre[:3, 3] -= c.pregrasp_distance * T[:3, 2]
-            return T_pre
-        return T
-
     def _advance_grasp(self) -> None:
         g = self._grasp
         assert g is not None
-        c = self.config
         now = self.t
-        meas = self._tcp(g.arm)
-        gripper = self.backend.grippers[g.arm]
-        target = self._grasp_target()
-        ep = float(np.linalg.norm(meas[:3, 3] - target[:3, 3]))
-        er = quat_angle(matrix_to_quat(meas[:3, :3]), matrix_to_quat(target[:3, :3]))
-        if g.stage in (_GraspStage.PREGRASP, _GraspStage.INSERT):
-            tol_p, tol_r = c.align_tolerance
-            if g.stage is _GraspStage.PREGRASP:
-                tol_p, tol_r = 4 * tol_p, 2 * tol_r
-            if ep < tol_p and er < tol_r:
-                if g.stage is _GraspStage.PREGRASP:
-                    g.stage, g.t_stage = _GraspStage.INSERT, now
-                else:
-                    g.stage, g.t_stage = _GraspStage.CLOSE, now
-                    gripper.move(0.0, c.grip_speed, gripper.min_force)
-            elif now - g.t_stage > c.align_timeout:
-                self._grasp_failed(
-                    f"could not align ({ep * 1000:.1f} mm, {math.degrees(er):.1f} deg)"
-                )
-        elif g.stage is _GraspStage.CLOSE:
-            st = gripper.read_state()
-            if not st.moving and now - g.t_stage > 0.1:
-                if st.object_detected and st.width > 0.0005:
-                    # Both fingers touch: only now the full grip force, so an off-centre
-                    # first contact never pushes the part (and the mount) hard.
-                    g.stage, g.t_stage = _GraspStage.SQUEEZE, now
-                    gripper.move(0.0, c.grip_speed, c.grip_force)
-                else:
-                    self._grasp_failed("closed on nothing")
-            elif now - g.t_stage > 2.0:
-                self._grasp_failed("gripper did not stop")
-        elif g.stage is _GraspStage.SQUEEZE and now - g.t_stage > 0.15:
-            g.stage, g.t_stage = _GraspStage.SETTLE, now
-        elif g.stage is _GraspStage.SETTLE and now - g.t_stage >= c.monitors.settle_time:
-            body = self.affordances[g.part].body
-            g.T_part_tcp = self._T_part_tcp(g.arm, body)
-            g.width = gripper.read_state().width
-            self._held[g.arm] = g
-            self._grasp = None
-            if self.phase is Phase.FIXATION_GRASP:
-                self.controllers[g.arm].set_mode(ArmMode.LOCKED)
-                self.log.go(now, Phase.FIXATION_LOCKED, f"{g.arm} locked on {g.part}")
-                self.active_arm = c.disassembly_arm
-                self._selector = None
-                self._attempts = 0
-                self.log.go(now, Phase.DISASSEMBLY_APPROACH)
-            else:
-                # Tare with the part in the hand: from now on the wrench is the pull alone.
-                self._tare(g.arm)
-                self._pull_start_p = self._tcp(g.arm)[:3, 3].copy()
-                self.controllers[g.arm].set_mode(ArmMode.HYBRID if c.hybrid else ArmMode.POSITION)
-                self._clutch.release()
-                self.log.go(now, Phase.PULL, "hybrid" if c.hybrid else "position")
+        step = g.advance(now, self._tcp(g.arm), self.backend.grippers[g.arm], self.config)
+        if step is None:
+            return
+        if step.failure:
+            self._grasp_failed(step.failure)
+        elif step.settled:
+            self._hold_grasp(g, now)
+
+    def _hold_grasp(self, g: Grasp, now: float) -> None:
+        """A settled grasp: keep where it sits on the part, then lock the fixation arm or
+        start the pull."""
+        c = self.config
+        body = self.affordances[g.part].body
+        g.T_part_tcp = self._T_part_tcp(g.arm, body)
+        g.width = self.backend.grippers[g.arm].read_state().width
+        self._held[g.arm] = g
+        self._grasp = None
+        if self.phase is Phase.FIXATION_GRASP:
+            self.controllers[g.arm].set_mode(ArmMode.LOCKED)
+            self.log.go(now, Phase.FIXATION_LOCKED, f"{g.arm} locked on {g.part}")
+            self.active_arm = c.disassembly_arm
+            self._selector = None
+            self._attempts = 0
+            self.log.go(now, Phase.DISASSEMBLY_APPROACH)
+        else:
+            # Tare with the part in the hand: from now on the wrench is the pull alone.
+            self._tare(g.arm)
+            self._pull_start_p = self._tcp(g.arm)[:3, 3].copy()
+            self.controllers[g.arm].set_mode(ArmMode.HYBRID if c.hybrid else ArmMode.POSITION)
+            self._clutch.release()
+            self.log.go(now, Phase.PULL, "hybrid" if c.hybrid else "position")
 
     def _grasp_failed(self, why: str) -> None:
         g = self._grasp
@@ -535,83 +488,18 @@ class Session:
     # ------------------------------------------------------------------ monitors
 
     def _monitor(self, commands: dict[str, ArmCommand]) -> None:
-        c = self.config
-        m = c.monitors
         now = self.t
-        if self._estop:
-            self.log.fail(now, Failure.ESTOP)
-            return
-        for name in self.arm_names:
-            exact = self.backend.mount_load(name)
-            if exact is not None:
-                w, R = exact
-            else:
-                # What hardware has: the wrist sensor's reading, less the gripper's weight.
-                st = self.backend.arms[name].read_state()
-                kin = self._meas_kin[name]
-                kin.update(st.q)
-                w, R = st.wrench_mount, kin.T_world_ft()[:3, :3]
-            load = w - self.compensation[name].weight_wrench(R)
-            f = float(np.linalg.norm(load[:3]))
-            tq = float(np.linalg.norm(load[3:]))
-            self.peak_force[name] = max(self.peak_force[name], f)
-            key = (name, self.phase.value)
-            self.peak_by_phase[key] = max(self.peak_by_phase.get(key, 0.0), f)
-            self.peak_torque[name] = max(self.peak_torque[name], tq)
-            if f > m.mount_force_limit or tq > m.mount_torque_limit:
-                self.log.fail(
-                    now, Failure.MOUNT_OVERLOAD, f"{name}: {f:.0f} N, {tq:.1f} N m at the mount"
-                )
-                return
-            if commands[name].status.range_of_motion_exceeded:
-                self.log.fail(
-                    now, Failure.RANGE_OF_MOTION, f"{name} at a joint limit or singularity"
-                )
-                return
-            fault = self.backend.grippers[name].read_state().fault
-            if fault:
-                self.log.fail(now, Failure.HARDWARE_FAULT, f"{name} gripper: {fault}")
-                return
-        for name, g in self._held.items():
-            T_now = self._T_part_tcp(name, self.affordances[g.part].body)
-            if g.T_part_tcp is None or T_now is None:
-                # No part tracking: the fingers closing on from where the grasp settled
-                # means the part slid out from between them. (The object-detected flag
-                # flickers while pads creep under load: it is not a slip signal.)
-                gs = self.backend.grippers[name].read_state()
-                closed_by = g.width - gs.width
-                if closed_by > SLIP_WIDTH:
-                    self.log.fail(
-                        now,
-                        Failure.SLIPPED,
-                        f"{g.part} lost by the {name} gripper: it closed by "
-                        f"{closed_by * 1000:.1f} mm since the grasp",
-                    )
-                    return
-                continue
-            # Slip is measured at the grasp: how far the TCP has moved over the part's
-            # surface, and how far the part has turned in the fingers.
-            d = float(np.linalg.norm(T_now[:3, 3] - g.T_part_tcp[:3, 3]))
-            a = quat_angle(matrix_to_quat(T_now[:3, :3]), matrix_to_quat(g.T_part_tcp[:3, :3]))
-            if d > m.slip_distance or a > m.slip_angle:
-                self.log.fail(
-                    now,
-                    Failure.SLIPPED,
-                    f"{g.part} moved {d * 1000:.0f} mm / {math.degrees(a):.0f} deg in the {name} gripper",
-                )
-                return
-        if self.hook_truth is not None:
-            h = self.hook_truth()
-            if h.forces:
-                self.peak_hook = max(self.peak_hook, max(h.forces.values()))
-            damaged = [k for k, s in h.states.items() if s == "damaged"]
-            if damaged:
-                self.log.fail(now, Failure.SNAPFIT_DAMAGED, ", ".join(damaged))
-                return
-        if now > c.timeout:
-            self.log.fail(
-                now, Failure.TIMEOUT, f"after {c.timeout:.0f} s in phase {self.phase.value}"
-            )
+        verdict = self.monitors.check(
+            now,
+            self.phase,
+            config=self.config,
+            commands=commands,
+            held=self._held,
+            estop=self._estop,
+            hook_truth=self.hook_truth,
+        )
+        if verdict is not None:
+            self.log.fail(now, verdict.failure, verdict.note)
 
     # ------------------------------------------------------------------ the tick
 
@@ -683,7 +571,7 @@ class Session:
             self._clutch.release()  # re-engage on the next hand pose for the new motion
         for name in self.arm_names:
             if self._grasp is not None and name == self._grasp.arm:
-                targets[name] = (self._grasp_target(), now)
+                targets[name] = (self._grasp.target(c.pregrasp_distance), now)
             elif name == self.active_arm and self.phase in (
                 Phase.FIXATION_APPROACH,
                 Phase.DISASSEMBLY_APPROACH,
