@@ -13,6 +13,7 @@ import numpy as np
 from unsnap.control.arm_controller import ArmCommand
 from unsnap.control.kinematics import ArmKinematics
 from unsnap.geometry.se3 import matrix_to_quat, quat_angle
+from unsnap.robots.base import GripperState
 from unsnap.robots.ft import ToolLoadCompensation
 from unsnap.teleop.backend import CellBackend
 from unsnap.teleop.grasping import Grasp
@@ -93,6 +94,7 @@ class Monitors:
         m = config.monitors
         if estop:
             return Verdict(Failure.ESTOP)
+        grip: dict[str, GripperState] = {}  # one reading per gripper and tick
         for name in self.arm_names:
             exact = self.backend.mount_load(name)
             if exact is not None:
@@ -116,11 +118,11 @@ class Monitors:
                 )
             if commands[name].status.range_of_motion_exceeded:
                 return Verdict(Failure.RANGE_OF_MOTION, f"{name} at a joint limit or singularity")
-            fault = self.backend.grippers[name].read_state().fault
-            if fault:
-                return Verdict(Failure.HARDWARE_FAULT, f"{name} gripper: {fault}")
+            grip[name] = gs = self.backend.grippers[name].read_state()
+            if gs.fault:
+                return Verdict(Failure.HARDWARE_FAULT, f"{name} gripper: {gs.fault}")
         for name, g in held.items():
-            verdict = self._slip(name, g, config)
+            verdict = self._slip(name, g, grip[name], config)
             if verdict is not None:
                 return verdict
         if hook_truth is not None:
@@ -134,15 +136,14 @@ class Monitors:
             return Verdict(Failure.TIMEOUT, f"after {config.timeout:.0f} s in phase {phase.value}")
         return None
 
-    def _slip(self, name: str, g: Grasp, config: SessionConfig) -> Verdict | None:
-        """Has the part held by arm `name` slipped out of grasp `g`?"""
+    def _slip(self, name: str, g: Grasp, gs: GripperState, config: SessionConfig) -> Verdict | None:
+        """Has the part held by arm `name` slipped out of grasp `g`? gs: its gripper now."""
         m = config.monitors
         T_now = self.backend.grasp_pose(name, self.bodies[g.part])
         if g.T_part_tcp is None or T_now is None:
             # No part tracking: the fingers closing on from where the grasp settled
             # means the part slid out from between them. (The object-detected flag
             # flickers while pads creep under load: it is not a slip signal.)
-            gs = self.backend.grippers[name].read_state()
             closed_by = g.width - gs.width
             if closed_by > SLIP_WIDTH:
                 return Verdict(

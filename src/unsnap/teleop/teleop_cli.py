@@ -23,6 +23,7 @@ from typing import TYPE_CHECKING, Any
 import typer
 
 from unsnap.errors import ConfigError, UnsnapError
+from unsnap.teleop.pacing import RealTimePacer
 from unsnap.teleop.phases import Failure, Phase
 
 if TYPE_CHECKING:  # heavy (MuJoCo, MediaPipe's deps): imported when the command runs
@@ -39,7 +40,6 @@ FIRST_FRAME_TIMEOUT_S = 15.0
 """Give up when the camera delivers no tracked frame this long after starting [s]."""
 VIEWER_LINGER_S = 3.0
 """Keep the viewer up this long after the session ends, so its last state can be seen [s]."""
-_MAX_SLEEP_S = 0.05
 
 _LIVE_KINDS = ("realsense", "orbbec", "webcam")
 _HARDWARE = {"robot": ("sim", "iiwa"), "gripper": ("sim", "hande")}
@@ -77,6 +77,7 @@ def run_realtime(
     session is about to finish), and as ESTOP on Ctrl-C or after `max_wall_s` [s]."""
     wall0 = clock()
     t0 = session.t
+    pacer = RealTimePacer(clock=clock)
     try:
         while not session.phase.terminal:
             session.tick()
@@ -90,9 +91,7 @@ def run_realtime(
             elapsed = clock() - wall0
             if elapsed > max_wall_s:
                 session.abort(Failure.ESTOP, f"stopped after {max_wall_s:g} s wall time")
-            ahead = (session.t - t0) - elapsed
-            if ahead > 0.002:
-                time.sleep(min(ahead, _MAX_SLEEP_S))
+            pacer.wait(session.t - t0)
     except KeyboardInterrupt:
         session.abort(Failure.ESTOP, "interrupted (Ctrl-C)")
     return session.result(clock() - wall0)

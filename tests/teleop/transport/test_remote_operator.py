@@ -4,13 +4,13 @@ commands drive the robot, stale or lost ones make it hold (grip kept), fresh one
 import numpy as np
 import pytest
 
+from unsnap.teleop.pacing import RealTimePacer
 from unsnap.teleop.phases import Phase
 from unsnap.teleop.transport.bus import MemoryBus
 from unsnap.teleop.transport.channels import Inbox, Outbox
 from unsnap.teleop.transport.config import FreshnessConfig
 from unsnap.teleop.transport.freshness import HoldReason
 from unsnap.teleop.transport.messages import HAND_COMMAND, OPERATOR_VIEW, PHASE
-from unsnap.teleop.transport.pacing import RealTimePacer
 from unsnap.teleop.transport.remote_operator import RemoteOperator
 from unsnap.teleop.view import HandCommand
 

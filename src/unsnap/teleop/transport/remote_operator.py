@@ -16,6 +16,7 @@ from typing import Any
 
 import numpy as np
 
+from unsnap.teleop.pacing import RealTimePacer
 from unsnap.teleop.transport.bus import Bus
 from unsnap.teleop.transport.channels import Inbox, Received
 from unsnap.teleop.transport.config import TOPIC_HAND, FreshnessConfig, topic_key
@@ -23,7 +24,6 @@ from unsnap.teleop.transport.errors import PeerUnreachableError
 from unsnap.teleop.transport.feed import ControllerFeed
 from unsnap.teleop.transport.freshness import CommandGate, HoldReason, LinkEvent
 from unsnap.teleop.transport.messages import HAND_COMMAND
-from unsnap.teleop.transport.pacing import RealTimePacer
 from unsnap.teleop.view import HandCommand, OperatorView
 
 

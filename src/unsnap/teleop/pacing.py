@@ -1,5 +1,7 @@
 """Real-time pacing: a session driven by a person (or by a process that lives in wall-clock
-time) must not run its simulated clock ahead of the wall clock."""
+time) must not run its simulated clock ahead of the wall clock. Used by the camera-driven
+session (`teleop_cli.run_realtime`) and the remote operator (`transport`); on hardware the
+backend's own pacer (`teleop/backend.py`) sets the period instead."""
 
 from __future__ import annotations
 
