@@ -11,13 +11,13 @@ from __future__ import annotations
 import math
 import time
 from dataclasses import dataclass, field, replace
-from types import TracebackType
 from typing import Literal, Protocol
 
 import numpy as np
 from numpy.typing import NDArray
 
 from unsnap.geometry.se3 import matrix_to_quat, quat_to_matrix
+from unsnap.perception.closing import ClosesOnExit
 from unsnap.perception.config import HandTrackerConfig
 from unsnap.perception.depth_sampling import lift_keypoints
 from unsnap.perception.frame import CameraFrame
@@ -136,7 +136,7 @@ class _Track:
         self.last_raw_p = None
 
 
-class HandTracker:
+class HandTracker(ClosesOnExit):
     """Track the operator's hand(s) in successive frames of one camera.
 
     Args:
@@ -212,17 +212,6 @@ class HandTracker:
         # Unique across both hands, so switching hands also reads as a new track.
         self._track_ids += 1
         return self._track_ids
-
-    def __enter__(self) -> HandTracker:
-        return self
-
-    def __exit__(
-        self,
-        exc_type: type[BaseException] | None,
-        exc: BaseException | None,
-        tb: TracebackType | None,
-    ) -> None:
-        self.close()
 
     # ------------------------------------------------------------------ steps
 

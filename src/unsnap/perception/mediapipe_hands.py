@@ -8,17 +8,17 @@ module is imported. MediaPipe Hands leaves each landmark's visibility and presen
 
 from __future__ import annotations
 
-from types import TracebackType
 from typing import Any
 
 import numpy as np
 from numpy.typing import NDArray
 
+from unsnap.perception.closing import ClosesOnExit
 from unsnap.perception.config import LandmarkConfig
 from unsnap.perception.hand_landmarks import NUM_LANDMARKS, HandLandmarks, true_handedness
 
 
-class MediaPipeHandDetector:
+class MediaPipeHandDetector(ClosesOnExit):
     """Hand landmarks of successive video frames.
 
     Args:
@@ -87,14 +87,3 @@ class MediaPipeHandDetector:
         if self._hands is not None:
             self._hands.close()
             self._hands = None
-
-    def __enter__(self) -> MediaPipeHandDetector:
-        return self
-
-    def __exit__(
-        self,
-        exc_type: type[BaseException] | None,
-        exc: BaseException | None,
-        tb: TracebackType | None,
-    ) -> None:
-        self.close()

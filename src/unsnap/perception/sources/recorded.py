@@ -24,7 +24,6 @@ import csv
 import math
 import time
 from pathlib import Path
-from types import TracebackType
 from typing import Any
 
 import cv2
@@ -34,6 +33,7 @@ from numpy.typing import NDArray
 
 from unsnap.errors import ConfigError, UnsnapError, check_range
 from unsnap.perception.camera import CameraSource
+from unsnap.perception.closing import ClosesOnExit
 from unsnap.perception.frame import CameraFrame, FrameError
 from unsnap.perception.intrinsics import CameraIntrinsics
 from unsnap.perception.validation import read_yaml_mapping
@@ -61,7 +61,7 @@ def units_to_depth(raw: NDArray[np.uint16], unit_m: float) -> NDArray[np.float32
     return raw.astype(np.float32) * np.float32(unit_m)
 
 
-class RecordingWriter:
+class RecordingWriter(ClosesOnExit):
     """Write `CameraFrame`s to a recording folder (see the module docstring for the format).
 
     Args:
@@ -154,17 +154,6 @@ class RecordingWriter:
             self._closed = True
             self._index.close()
             self._write_meta(frame_count=self.count)
-
-    def __enter__(self) -> RecordingWriter:
-        return self
-
-    def __exit__(
-        self,
-        exc_type: type[BaseException] | None,
-        exc: BaseException | None,
-        tb: TracebackType | None,
-    ) -> None:
-        self.close()
 
 
 class RecordedCamera(CameraSource):
