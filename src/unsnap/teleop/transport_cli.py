@@ -24,8 +24,27 @@ if TYPE_CHECKING:
 
 EXIT_FAILED, EXIT_USAGE, EXIT_LINK = 1, 2, 3
 
-_listen_help = "Endpoint to accept the other side on, PROTO/HOST:PORT (repeat for several)."
-_connect_help = "Endpoint of the other side to connect to, PROTO/HOST:PORT (repeat)."
+# The link options both sides take, declared once.
+_Listen = Annotated[
+    list[str] | None,
+    typer.Option(
+        "--listen",
+        "-l",
+        help="Endpoint to accept the other side on, PROTO/HOST:PORT (repeat for several).",
+    ),
+]
+_Connect = Annotated[
+    list[str] | None,
+    typer.Option(
+        "--connect",
+        "-c",
+        help="Endpoint of the other side to connect to, PROTO/HOST:PORT (repeat).",
+    ),
+]
+_Namespace = Annotated[str, typer.Option(help="Key prefix of the topics; the same on both sides.")]
+_ConnectTimeout = Annotated[
+    float, typer.Option(min=0.05, max=600.0, help="Seconds to keep trying --connect.")
+]
 
 
 def _link(
@@ -47,20 +66,14 @@ def _fail(console: Console, e: Exception, code: int) -> typer.Exit:
 
 
 def operator(
-    connect: Annotated[
-        list[str] | None, typer.Option("--connect", "-c", help=_connect_help)
-    ] = None,
-    listen: Annotated[list[str] | None, typer.Option("--listen", "-l", help=_listen_help)] = None,
-    namespace: Annotated[
-        str, typer.Option(help="Key prefix of the topics; the same on both sides.")
-    ] = "unsnap/cell0",
+    connect: _Connect = None,
+    listen: _Listen = None,
+    namespace: _Namespace = "unsnap/cell0",
     source: Annotated[
         str, typer.Option(help="Where the hand comes from: sim (the simulated operator).")
     ] = "sim",
     seed: Annotated[int, typer.Option(help="Seed of the simulated operator.")] = 0,
-    connect_timeout: Annotated[
-        float, typer.Option(min=0.05, max=600.0, help="Seconds to keep trying --connect.")
-    ] = 5.0,
+    connect_timeout: _ConnectTimeout = 5.0,
     first_view_timeout: Annotated[
         float, typer.Option(min=0.0, max=3600.0, help="Seconds to wait for the first view.")
     ] = 30.0,
@@ -123,13 +136,9 @@ def _operator_source(source: str, seed: int) -> Any:
 
 
 def controller(
-    listen: Annotated[list[str] | None, typer.Option("--listen", "-l", help=_listen_help)] = None,
-    connect: Annotated[
-        list[str] | None, typer.Option("--connect", "-c", help=_connect_help)
-    ] = None,
-    namespace: Annotated[
-        str, typer.Option(help="Key prefix of the topics; the same on both sides.")
-    ] = "unsnap/cell0",
+    listen: _Listen = None,
+    connect: _Connect = None,
+    namespace: _Namespace = "unsnap/cell0",
     seed: Annotated[int, typer.Option(help="Seed of the simulation's sensor noise.")] = 0,
     timeout: Annotated[
         float, typer.Option(min=0.1, max=3600.0, help="Session time limit (s).")
@@ -162,9 +171,7 @@ def controller(
     state_rate: Annotated[
         float, typer.Option(min=0.1, max=1000.0, help="Robot-state messages per second.")
     ] = 20.0,
-    connect_timeout: Annotated[
-        float, typer.Option(min=0.05, max=600.0, help="Seconds to keep trying --connect.")
-    ] = 5.0,
+    connect_timeout: _ConnectTimeout = 5.0,
     record: Annotated[
         Path | None, typer.Option(help="Save the episode here (.npz + .json).")
     ] = None,
