@@ -7,7 +7,7 @@ from abc import ABC, abstractmethod
 from collections.abc import Iterator
 from types import TracebackType
 
-from unsnap.errors import NotConnectedError
+from unsnap.errors import HardwareError, NotConnectedError
 from unsnap.perception.frame import CameraFrame
 from unsnap.perception.intrinsics import CameraIntrinsics
 
@@ -84,3 +84,25 @@ class CameraSource(ABC):
         tb: TracebackType | None,
     ) -> None:
         self.stop()
+
+
+class DeviceCamera(CameraSource):
+    """A live RGB-D device opened at a requested colour profile (the RealSense and Orbbec
+    sources): width, height [px], fps, and timeout_s [s] that `read` waits for a frame.
+    The subclass's `_start` sets `_intrinsics` from what the device chose."""
+
+    device = "camera"  # the name errors use
+
+    def __init__(
+        self, *, width: int = 640, height: int = 480, fps: int = 30, timeout_s: float = 1.0
+    ) -> None:
+        super().__init__()
+        self.width, self.height, self.fps = int(width), int(height), int(fps)
+        self.timeout_s = timeout_s
+        self._intrinsics: CameraIntrinsics | None = None
+
+    @property
+    def intrinsics(self) -> CameraIntrinsics:
+        if self._intrinsics is None:
+            raise HardwareError(f"{self.device} intrinsics are known only after start()")
+        return self._intrinsics

@@ -15,7 +15,7 @@ import numpy as np
 from numpy.typing import NDArray
 
 from unsnap.errors import HardwareError, MissingDependencyError
-from unsnap.perception.camera import CameraSource
+from unsnap.perception.camera import DeviceCamera
 from unsnap.perception.frame import CameraFrame
 from unsnap.perception.intrinsics import CameraIntrinsics
 
@@ -70,7 +70,7 @@ def color_to_rgb(ob: Any, frame: Any) -> NDArray[np.uint8]:
     raise HardwareError(f"Orbbec colour format {fmt} is not supported; configure RGB or MJPG")
 
 
-class OrbbecCamera(CameraSource):
+class OrbbecCamera(DeviceCamera):
     """Orbbec colour + depth, depth aligned to colour.
 
     Args:
@@ -79,22 +79,15 @@ class OrbbecCamera(CameraSource):
         timeout_s: how long `read` waits for a frame set [s].
     """
 
+    device = "Orbbec"
+
     def __init__(
         self, *, width: int = 640, height: int = 480, fps: int = 30, timeout_s: float = 1.0
     ) -> None:
-        super().__init__()
-        self.width, self.height, self.fps = int(width), int(height), int(fps)
-        self.timeout_s = timeout_s
+        super().__init__(width=width, height=height, fps=fps, timeout_s=timeout_s)
         self._ob: Any = None
         self._pipeline: Any = None
         self._align: Any = None
-        self._intrinsics: CameraIntrinsics | None = None
-
-    @property
-    def intrinsics(self) -> CameraIntrinsics:
-        if self._intrinsics is None:
-            raise HardwareError("Orbbec intrinsics are known only after start()")
-        return self._intrinsics
 
     def _start(self) -> None:
         ob = _import_ob()

@@ -12,7 +12,7 @@ from typing import Any
 import numpy as np
 
 from unsnap.errors import HardwareError, MissingDependencyError
-from unsnap.perception.camera import CameraSource
+from unsnap.perception.camera import DeviceCamera
 from unsnap.perception.frame import CameraFrame
 from unsnap.perception.intrinsics import CameraIntrinsics
 
@@ -54,7 +54,7 @@ def intrinsics_from_rs(intr: Any) -> CameraIntrinsics:
     )
 
 
-class RealSenseCamera(CameraSource):
+class RealSenseCamera(DeviceCamera):
     """RealSense colour + depth, depth aligned to the colour stream (`rs.align`).
 
     Args:
@@ -63,6 +63,8 @@ class RealSenseCamera(CameraSource):
         fps: frame rate [Hz] (6, 15, 30, 60 on most models).
         timeout_s: how long `read` waits for a frame [s].
     """
+
+    device = "RealSense"
 
     def __init__(
         self,
@@ -73,20 +75,11 @@ class RealSenseCamera(CameraSource):
         fps: int = 30,
         timeout_s: float = 1.0,
     ) -> None:
-        super().__init__()
+        super().__init__(width=width, height=height, fps=fps, timeout_s=timeout_s)
         self.serial = serial
-        self.width, self.height, self.fps = int(width), int(height), int(fps)
-        self.timeout_s = timeout_s
         self._pipeline: Any = None
         self._align: Any = None
         self._depth_scale = 0.001
-        self._intrinsics: CameraIntrinsics | None = None
-
-    @property
-    def intrinsics(self) -> CameraIntrinsics:
-        if self._intrinsics is None:
-            raise HardwareError("RealSense intrinsics are known only after start()")
-        return self._intrinsics
 
     def _start(self) -> None:
         rs = _import_rs()
