@@ -91,7 +91,6 @@ class Session:
             SimBackend(cell, cfg.control_period) if isinstance(cell, SimCell) else cell
         )
         self.backend = backend
-        self._sim = backend.cell if isinstance(backend, SimBackend) else None
         self.operator = operator
         self.seed = seed
         self.hook_truth = hook_truth
@@ -240,9 +239,9 @@ class Session:
     @property
     def cell(self) -> SimCell:
         """The simulated cell under this session (a hardware session has none)."""
-        if self._sim is None:
+        if not isinstance(self.backend, SimBackend):
             raise ConfigError("this session runs on hardware: there is no simulated cell")
-        return self._sim
+        return self.backend.cell
 
     @property
     def steps_per_tick(self) -> int:
@@ -292,10 +291,6 @@ class Session:
     def _part_for(self, arm: str) -> str:
         c = self.config
         return c.fixation_part if (c.dual_arm and arm == c.fixation_arm) else c.target_part
-
-    def _T_part_tcp(self, arm: str, body: str) -> F64 | None:
-        """The TCP of `arm` in the frame of `body` where the backend measures it, else None."""
-        return self.backend.grasp_pose(arm, body)
 
     def _tcp(self, arm: str) -> F64:
         """Measured TCP pose from the controller's own kinematics of the measured joints."""
@@ -399,7 +394,7 @@ class Session:
         start the pull."""
         c = self.config
         body = self.affordances[g.part].body
-        g.T_part_tcp = self._T_part_tcp(g.arm, body)
+        g.T_part_tcp = self.backend.grasp_pose(g.arm, body)
         g.width = self.backend.grippers[g.arm].read_state().width
         self._held[g.arm] = g
         self._grasp = None
