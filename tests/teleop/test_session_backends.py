@@ -61,14 +61,24 @@ def test_the_release_is_found_from_motion_and_force_close_to_the_truth(runs):
     assert abs(t_blind - t_truth) < 0.5, (t_truth, t_blind)
 
 
+def _blind_until(phase: Phase):
+    """A session without ground truth (seed SEED) ticked to its first tick in `phase`."""
+    s = build_session(PROPOSED.session_config(timeout=20.0), seed=SEED, ground_truth=False)
+    while s.phase is not phase:
+        assert not s.phase.terminal, s.result().summary()
+        s.tick()
+    return s
+
+
+def _at_pull():
+    return _blind_until(Phase.PULL)
+
+
 def test_fingers_closing_past_the_grasp_are_a_slip_without_tracking(monkeypatch):
     # Mid-pull the right gripper starts reading 3 mm narrower than where the grasp settled:
     # what a Hand-E reports when the part slides out from between its fingers (they close
     # on under their force setting). The session has no part pose to see it by.
-    s = build_session(PROPOSED.session_config(timeout=20.0), seed=SEED, ground_truth=False)
-    while s.phase is not Phase.PULL:
-        assert not s.phase.terminal, s.result().summary()
-        s.tick()
+    s = _at_pull()
     for _ in range(50):
         s.tick()
     assert s.phase is Phase.PULL  # 0.1 s of pulling: no false slip from pads creeping
@@ -83,14 +93,6 @@ def test_fingers_closing_past_the_grasp_are_a_slip_without_tracking(monkeypatch)
     )
     assert m is not None, note
     assert 2.5 < float(m.group(1)) < 3.5  # the 3 mm, less what the pads crept meanwhile
-
-
-def _at_pull(ground_truth: bool = False):
-    s = build_session(PROPOSED.session_config(timeout=20.0), seed=SEED, ground_truth=ground_truth)
-    while s.phase is not Phase.PULL:
-        assert not s.phase.terminal, s.result().summary()
-        s.tick()
-    return s
 
 
 def test_a_stale_arm_mid_pull_ends_in_a_hardware_fault_with_the_other_arm_holding(
@@ -120,10 +122,7 @@ def test_an_abort_mid_reach_holds_every_arm():
     # A transport or the camera loop ends the session from outside (no further tick)
     # while the pulling arm reaches for the cover: it must stop, not run out its last
     # streamed motion.
-    s = build_session(PROPOSED.session_config(timeout=20.0), seed=SEED, ground_truth=False)
-    while s.phase is not Phase.DISASSEMBLY_APPROACH:
-        assert not s.phase.terminal, s.result().summary()
-        s.tick()
+    s = _blind_until(Phase.DISASSEMBLY_APPROACH)
     for _ in range(300):
         s.tick()
     assert np.abs(s.backend.arms["right"].read_state().dq).max() > 0.1  # moving
