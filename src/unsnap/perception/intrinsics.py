@@ -10,43 +10,16 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass, field
-from typing import Any, Literal
+from typing import Any
 
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
 from unsnap.errors import ConfigError, check_range
+from unsnap.perception import lens
 from unsnap.perception.validation import bare_message
 
 F64 = NDArray[np.float64]
-
-DistortionModel = Literal[
-    "none", "brown_conrady", "inverse_brown_conrady", "modified_brown_conrady"
-]
-"""Lens models.
-
-- ``none``: ideal pinhole.
-- ``brown_conrady``: OpenCV's model, coefficients (k1, k2, p1, p2[, k3[, k4, k5, k6]]) applied
-  to undistorted normalised coordinates (Orbbec, RealSense ``brown_conrady``, OpenCV calibration).
-- ``inverse_brown_conrady``: RealSense's model whose 5 coefficients map *distorted* normalised
-  coordinates to undistorted ones (deprojection is direct, projection iterates).
-- ``modified_brown_conrady``: RealSense's variant whose tangential terms act on the radially
-  distorted coordinates.
-"""
-
-DISTORTION_MODELS: tuple[str, ...] = (
-    "none",
-    "brown_conrady",
-    "inverse_brown_conrady",
-    "modified_brown_conrady",
-)
-_COEFF_COUNTS = {
-    "none": (0,),
-    "brown_conrady": (4, 5, 8),
-    "inverse_brown_conrady": (5,),
-    "modified_brown_conrady": (5,),
-}
-_ITERATIONS = 20
 
 
 @dataclass(frozen=True)
@@ -57,7 +30,7 @@ class CameraIntrinsics:
         width, height: image size [px].
         fx, fy: focal lengths [px].
         cx, cy: principal point [px], pixel-centre convention (top-left pixel centre at 0, 0).
-        model: lens distortion model (see `DistortionModel`).
+        model: lens distortion model (see `unsnap.perception.lens.LensModel`).
         coeffs: distortion coefficients in the model's order (empty for ``none``).
     """
 
@@ -89,9 +62,9 @@ class CameraIntrinsics:
             if not math.isfinite(v):
                 raise ConfigError(f"expected a finite number [px], got {v!r}", field=name)
             object.__setattr__(self, name, v)
-        if self.model not in DISTORTION_MODELS:
+        if self.model not in lens.MODELS:
             raise ConfigError(
-                f"unknown distortion model {self.model!r}; allowed: {', '.join(DISTORTION_MODELS)}",
+                f"unknown distortion model {self.model!r}; allowed: {', '.join(lens.MODELS)}",
                 field="model",
             )
         coeffs = tuple(float(c) for c in self.coeffs)
@@ -99,11 +72,11 @@ class CameraIntrinsics:
             raise ConfigError(
                 f"distortion coefficients must be finite, got {coeffs}", field="coeffs"
             )
-        if self.model != "none" and coeffs and not any(coeffs):
+        if self.model in lens.ZERO_IS_PINHOLE and coeffs and not any(coeffs):
             # All-zero coefficients: the ideal pinhole, whatever the SDK called the model.
             object.__setattr__(self, "model", "none")
             coeffs = ()
-        allowed = _COEFF_COUNTS[self.model]
+        allowed = lens.COEFF_COUNTS[self.model]
         if len(coeffs) not in allowed:
             raise ConfigError(
                 f"model {self.model!r} takes {' or '.join(map(str, allowed))} coefficients, "
@@ -206,9 +179,17 @@ class CameraIntrinsics:
     def opencv_distortion(self) -> F64:
         """Coefficients for OpenCV functions (solvePnP, projectPoints): (k,) float64.
 
-        Only exact for ``none`` and ``brown_conrady``; the RealSense variants differ from
-        OpenCV's model by a few hundredths of a pixel at their usual small coefficients.
+        Only exact for ``none`` and ``brown_conrady``; the RealSense Brown-Conrady variants
+        apply the tangential terms to the radially scaled coordinates, which differs from
+        OpenCV's model by hundredths of a pixel at their usual small coefficients. Raises
+        `ConfigError` for the fisheye models, which OpenCV's pinhole functions cannot take.
         """
+        if self.model in lens.FISHEYE:
+            raise ConfigError(
+                f"OpenCV's pinhole functions cannot model a {self.model!r} lens; "
+                "undistort with normalized_rays() first",
+                field="model",
+            )
         return np.asarray(self.coeffs, dtype=float) if self.coeffs else np.zeros(5)
 
     def scaled(self, width: int, height: int) -> CameraIntrinsics:
@@ -236,45 +217,6 @@ class CameraIntrinsics:
             & (uv[:, 1] < self.height - 0.5)
         )
 
-    # ------------------------------------------------------------------ distortion
-
-    def _distort(self, xy: F64) -> F64:
-        """Undistorted -> distorted normalised coordinates, (n, 2), forward models only."""
-        c = self.coeffs
-        x, y = xy[:, 0], xy[:, 1]
-        r2 = x * x + y * y
-        k1, k2, p1, p2 = c[0], c[1], c[2], c[3]
-        k3 = c[4] if len(c) > 4 else 0.0
-        radial = 1.0 + r2 * (k1 + r2 * (k2 + r2 * k3))
-        if len(c) == 8:
-            radial = radial / (1.0 + r2 * (c[5] + r2 * (c[6] + r2 * c[7])))
-        if self.model == "modified_brown_conrady":
-            xr, yr = x * radial, y * radial
-            xd = xr + 2 * p1 * xr * yr + p2 * (r2 + 2 * xr * xr)
-            yd = yr + 2 * p2 * xr * yr + p1 * (r2 + 2 * yr * yr)
-        else:
-            xd = x * radial + 2 * p1 * x * y + p2 * (r2 + 2 * x * x)
-            yd = y * radial + p1 * (r2 + 2 * y * y) + 2 * p2 * x * y
-        return np.stack([xd, yd], axis=1)
-
-    def _inverse_brown(self, xy: F64) -> F64:
-        """RealSense inverse Brown-Conrady: distorted -> undistorted normalised coordinates."""
-        k1, k2, p1, p2, k3 = self.coeffs
-        x, y = xy[:, 0], xy[:, 1]
-        r2 = x * x + y * y
-        f = 1.0 + r2 * (k1 + r2 * (k2 + r2 * k3))
-        ux = x * f + 2 * p1 * x * y + p2 * (r2 + 2 * x * x)
-        uy = y * f + 2 * p2 * x * y + p1 * (r2 + 2 * y * y)
-        return np.stack([ux, uy], axis=1)
-
-    @staticmethod
-    def _fixed_point(target: F64, forward: Any) -> F64:
-        """Solve forward(p) = target for p by fixed-point iteration starting at p = target."""
-        p = target.copy()
-        for _ in range(_ITERATIONS):
-            p = p + (target - forward(p))
-        return p
-
     # ------------------------------------------------------------------ projection
 
     def project(self, points_cam: ArrayLike) -> F64:
@@ -286,10 +228,7 @@ class CameraIntrinsics:
         with np.errstate(divide="ignore", invalid="ignore"):
             xy = P[:, :2] / z[:, None]
         xy[~(z > 0)] = np.nan
-        if self.model in ("brown_conrady", "modified_brown_conrady"):
-            xy = self._distort(xy)
-        elif self.model == "inverse_brown_conrady":
-            xy = self._fixed_point(xy, self._inverse_brown)
+        xy = lens.distort(self.model, self.coeffs, xy)
         uv = np.stack([self.fx * xy[:, 0] + self.cx, self.fy * xy[:, 1] + self.cy], axis=1)
         return uv[0] if single else uv
 
@@ -297,11 +236,7 @@ class CameraIntrinsics:
         """(n, 2) pixels -> (n, 2) undistorted normalised coordinates (x/z, y/z)."""
         uv = np.asarray(uv, dtype=float).reshape(-1, 2)
         xy = np.stack([(uv[:, 0] - self.cx) / self.fx, (uv[:, 1] - self.cy) / self.fy], axis=1)
-        if self.model in ("brown_conrady", "modified_brown_conrady"):
-            xy = self._fixed_point(xy, self._distort)
-        elif self.model == "inverse_brown_conrady":
-            xy = self._inverse_brown(xy)
-        return xy
+        return lens.undistort(self.model, self.coeffs, xy)
 
     def deproject(self, uv: ArrayLike, depth_m: ArrayLike) -> F64:
         """(n, 2) pixels and (n,) depths along the optical axis [m] -> (n, 3) camera points [m].
