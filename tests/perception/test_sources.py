@@ -1,17 +1,19 @@
-"""Camera adapters without hardware: the SDK modules are replaced by small fakes that behave
-like pyrealsense2 / pyorbbecsdk at the level our adapters use; a webcam reads a video file."""
+"""Camera adapters without hardware: the SDK modules are replaced by fakes faithful to
+pyrealsense2 / pyorbbecsdk at the level our adapters use (tests/perception/fake_*.py cite the
+SDK sources they mirror); a webcam reads a video file."""
 
 import sys
-import types
-from enum import Enum
 
 import cv2
 import numpy as np
 import pytest
 
+from tests.perception import fake_pyorbbecsdk as fake_ob
+from tests.perception import fake_pyrealsense2 as fake_rs
 from unsnap.errors import ConfigError, HardwareError, MissingDependencyError
+from unsnap.perception.camera import FrameTimeoutError
 from unsnap.perception.sources import open_camera
-from unsnap.perception.sources.orbbec import OrbbecCamera
+from unsnap.perception.sources.orbbec import COLOR_FORMATS, OrbbecCamera
 from unsnap.perception.sources.realsense import RealSenseCamera
 from unsnap.perception.sources.webcam import WebcamCamera
 
@@ -19,113 +21,75 @@ W, H = 64, 48
 
 
 def _scene():
-    color = np.zeros((H, W, 3), np.uint8)
-    color[:, :, 0] = np.arange(W, dtype=np.uint8)[None, :]  # red ramp: catches RGB/BGR swaps
-    raw = np.full((H, W), 800, np.uint16)
-    raw[0, 0] = 0
-    return color, raw
+    return fake_rs.color_image(W, H), fake_rs.depth_raw(W // 2, H // 2)
 
 
-# ---------------------------------------------------------------- pyrealsense2 fake
+def _aligned_depth_m(scale_m):
+    """What aligning the fakes' half-size depth to colour gives [m], hole included."""
+    raw = fake_rs.depth_raw(W // 2, H // 2)
+    return raw[np.arange(H)[:, None] // 2, np.arange(W)[None, :] // 2] * np.float32(scale_m)
 
 
-def _fake_rs(devices=1, depth_scale=0.001, model="distortion.inverse_brown_conrady"):
-    rs = types.ModuleType("pyrealsense2")
-    color, raw = _scene()
-
-    class _Frame:
-        def __init__(self, data):
-            self._d = data
-
-        def get_data(self):
-            return self._d
-
-        def __bool__(self):
-            return True
-
-    class _Aligned:
-        def get_color_frame(self):
-            return _Frame(color)
-
-        def get_depth_frame(self):
-            return _Frame(raw)
-
-    class _Intr:
-        width, height, fx, fy, ppx, ppy = W, H, 50.0, 51.0, 31.2, 23.9
-        coeffs = (0.01, -0.02, 0.0, 0.0, 0.003)
-
-    _Intr.model = model
-
-    class _Profile:
-        def get_device(self):
-            return types.SimpleNamespace(
-                first_depth_sensor=lambda: types.SimpleNamespace(
-                    get_depth_scale=lambda: depth_scale
-                )
-            )
-
-        def get_stream(self, s):
-            return types.SimpleNamespace(
-                as_video_stream_profile=lambda: types.SimpleNamespace(
-                    get_intrinsics=lambda: _Intr()
-                )
-            )
-
-    class pipeline:  # noqa: N801 - pyrealsense2's names
-        started = 0
-
-        def start(self, cfg):
-            type(self).started += 1
-            rs.last_config = cfg
-            return _Profile()
-
-        def wait_for_frames(self, timeout_ms):
-            return "frames"
-
-        def stop(self):
-            rs.stopped = True
-
-    class config:  # noqa: N801
-        def __init__(self):
-            self.streams, self.device = [], None
-
-        def enable_stream(self, *a):
-            self.streams.append(a)
-
-        def enable_device(self, serial):
-            self.device = serial
-
-    class align:  # noqa: N801
-        def __init__(self, to):
-            rs.aligned_to = to
-
-        def process(self, frames):
-            return _Aligned()
-
-    rs.pipeline, rs.config, rs.align = pipeline, config, align
-    rs.context = lambda: types.SimpleNamespace(query_devices=lambda: [object()] * devices)
-    rs.stream = types.SimpleNamespace(color="color", depth="depth")
-    rs.format = types.SimpleNamespace(rgb8="rgb8", z16="z16")
-    rs.stopped = False
-    return rs
+# ---------------------------------------------------------------- pyrealsense2
 
 
 def test_realsense_adapter_aligns_depth_and_converts_units(monkeypatch):
-    rs = _fake_rs(depth_scale=0.00025)
+    rs = fake_rs.make(depth_scale=0.00025)
     monkeypatch.setitem(sys.modules, "pyrealsense2", rs)
     with RealSenseCamera("123", width=W, height=H, fps=15) as cam:
         frame = cam.read()
-    assert rs.aligned_to == "color" and rs.last_config.device == "123"
-    assert rs.last_config.streams[0][1:] == (W, H, "rgb8", 15)
-    assert frame.depth_m[1, 1] == pytest.approx(0.2) and frame.depth_m[0, 0] == 0.0
+        cam.read()
+    assert rs.last_config.device == "123"
+    assert rs.last_config.streams[rs.stream.color] == (W, H, rs.format.rgb8, 15)
+    assert frame.depth_m.shape == (H, W)  # aligned to colour by rs.align, from half size
+    np.testing.assert_allclose(frame.depth_m, _aligned_depth_m(0.00025))
+    assert frame.depth_m[0, 0] == 0.0  # a hole reads as 0
     np.testing.assert_array_equal(frame.color, _scene()[0])
     K = frame.intrinsics
-    assert (K.cx, K.cy, K.model, K.coeffs[4]) == (31.2, 23.9, "inverse_brown_conrady", 0.003)
-    assert rs.stopped
+    assert (K.width, K.height, K.model, K.coeffs[4]) == (W, H, "inverse_brown_conrady", 0.003)
+    assert rs.waits == [5000, 1000]  # the SDK's 5 s for the first frame set, then 1 s
+    assert rs.starts == rs.stops == 1
+
+
+def test_realsense_first_frame_may_take_seconds_and_a_late_one_times_out(monkeypatch):
+    rs = fake_rs.make(arrival_ms=(3000, 33, 2500))
+    monkeypatch.setitem(sys.modules, "pyrealsense2", rs)
+    with RealSenseCamera(width=W, height=H) as cam:
+        assert cam.read() is not None  # 3 s: within the first frame's 5 s
+        assert cam.read() is not None
+        for _ in range(2):  # 2.5 s: two 1 s waits time out...
+            with pytest.raises(FrameTimeoutError, match="Frame didn't arrive within 1000"):
+                cam.read()
+        assert cam.read() is not None  # ...and the stream goes on
+    assert rs.waits == [5000, 1000, 1000, 1000, 1000]
+
+
+def test_realsense_releases_the_pipeline_when_start_fails_part_way(monkeypatch):
+    rs = fake_rs.make()
+    monkeypatch.setitem(sys.modules, "pyrealsense2", rs)
+
+    def unplugged(self):
+        raise RuntimeError("No device connected")
+
+    monkeypatch.setattr(rs.pipeline_profile, "get_device", unplugged)
+    cam = RealSenseCamera(width=W, height=H)
+    with pytest.raises(RuntimeError, match="No device connected"):
+        cam.start()
+    assert not cam.started and rs.starts == rs.stops == 1
+
+
+def test_realsense_refuses_a_mode_it_does_not_offer_and_bad_timeouts(monkeypatch):
+    monkeypatch.setitem(sys.modules, "pyrealsense2", fake_rs.make())
+    with pytest.raises(HardwareError, match="failed to start 320x240@30: Couldn't resolve"):
+        RealSenseCamera(width=320, height=240).start()
+    with pytest.raises(ConfigError, match="timeout_s"):
+        RealSenseCamera(timeout_s=0.0)
+    with pytest.raises(ConfigError, match="first_frame_timeout_s"):
+        RealSenseCamera(first_frame_timeout_s=100.0)
 
 
 def test_realsense_without_a_device_or_sdk(monkeypatch):
-    monkeypatch.setitem(sys.modules, "pyrealsense2", _fake_rs(devices=0))
+    monkeypatch.setitem(sys.modules, "pyrealsense2", fake_rs.make(devices=0))
     with pytest.raises(HardwareError, match="no RealSense device"):
         RealSenseCamera().start()
     monkeypatch.setitem(sys.modules, "pyrealsense2", None)  # import fails
@@ -133,125 +97,76 @@ def test_realsense_without_a_device_or_sdk(monkeypatch):
         RealSenseCamera().start()
 
 
-# ---------------------------------------------------------------- pyorbbecsdk fake
+# ---------------------------------------------------------------- pyorbbecsdk
 
 
-def _fake_ob(no_device=False, fmt="RGB"):
-    ob = types.ModuleType("pyorbbecsdk")
-    color, raw = _scene()
-
-    class OBFormat(Enum):
-        RGB, BGR, MJPG, YUYV, UYVY, Y16 = range(6)
-
-    class _Color:
-        def get_width(self):
-            return W
-
-        def get_height(self):
-            return H
-
-        def get_format(self):
-            return OBFormat[fmt]
-
-        def get_data(self):
-            if fmt == "BGR":
-                return color[:, :, ::-1].copy().reshape(-1)
-            if fmt == "MJPG":
-                return cv2.imencode(".png", cv2.cvtColor(color, cv2.COLOR_RGB2BGR))[1].reshape(-1)
-            return color.reshape(-1)
-
-        def __bool__(self):
-            return True
-
-    class _Depth(_Color):
-        def get_data(self):
-            return raw.tobytes()
-
-        def get_depth_scale(self):
-            return 0.5  # mm per unit: 800 units = 0.4 m
-
-    class _Set:
-        def get_color_frame(self):
-            return _Color()
-
-        def get_depth_frame(self):
-            return _Depth()
-
-        def as_frame_set(self):
-            return self
-
-        def __bool__(self):
-            return True
-
-    class _Profiles:
-        def get_video_stream_profile(self, *a):
-            raise RuntimeError("not offered")
-
-        def get_default_video_stream_profile(self):
-            return "default"
-
-    class Pipeline:
-        def __init__(self):
-            if no_device:
-                raise RuntimeError("No device found")
-
-        def get_stream_profile_list(self, sensor):
-            return _Profiles()
-
-        def start(self, cfg):
-            ob.started = cfg
-
-        def wait_for_frames(self, ms):
-            return _Set()
-
-        def get_camera_param(self):
-            intr = types.SimpleNamespace(width=W, height=H, fx=52.0, fy=52.5, cx=32.1, cy=23.2)
-            dist = types.SimpleNamespace(
-                k1=0.1, k2=-0.2, k3=0.05, k4=0.01, k5=-0.02, k6=0.03, p1=0.001, p2=-0.002
-            )
-            return types.SimpleNamespace(rgb_intrinsic=intr, rgb_distortion=dist)
-
-        def stop(self):
-            ob.stopped = True
-
-    class Config:
-        def __init__(self):
-            self.streams = []
-
-        def enable_stream(self, p):
-            self.streams.append(p)
-
-    class AlignFilter:
-        def __init__(self, align_to_stream):
-            ob.aligned_to = align_to_stream
-
-        def process(self, frames):
-            return frames
-
-    ob.Pipeline, ob.Config, ob.AlignFilter, ob.OBFormat = Pipeline, Config, AlignFilter, OBFormat
-    ob.OBSensorType = types.SimpleNamespace(COLOR_SENSOR="color", DEPTH_SENSOR="depth")
-    ob.OBStreamType = types.SimpleNamespace(COLOR_STREAM="COLOR_STREAM")
-    return ob
-
-
-@pytest.mark.parametrize("fmt", ["RGB", "BGR", "MJPG"])
-def test_orbbec_adapter(monkeypatch, fmt):
-    ob = _fake_ob(fmt=fmt)
-    monkeypatch.setitem(sys.modules, "pyorbbecsdk", ob)
-    with OrbbecCamera(width=W, height=H) as cam:
-        frame = cam.read()
-    assert ob.aligned_to == "COLOR_STREAM" and ob.started.streams == ["default", "default"]
-    np.testing.assert_array_equal(frame.color, _scene()[0])
-    assert frame.depth_m[2, 2] == pytest.approx(0.4) and frame.depth_m[0, 0] == 0.0
+def _check_orbbec_frame(frame, *, exact=True):
+    color = _scene()[0]
+    if exact:
+        np.testing.assert_array_equal(frame.color, color)
+    else:  # 4:2:2 / 4:2:0 chroma subsampling and YUV rounding
+        err = np.abs(frame.color.astype(int) - color.astype(int))
+        assert err.mean() < 3.0 and frame.color.shape == color.shape
+    np.testing.assert_allclose(frame.depth_m, _aligned_depth_m(0.5e-3))  # 0.5 mm units
     K = frame.intrinsics
     assert K.model == "brown_conrady" and K.coeffs == pytest.approx(
         (0.1, -0.2, 0.001, -0.002, 0.05, 0.01, -0.02, 0.03)
     )
-    assert ob.stopped
+
+
+def test_orbbec_adapter_takes_the_rgb_profile_a_camera_offers(monkeypatch):
+    ob = fake_ob.make()
+    monkeypatch.setitem(sys.modules, "pyorbbecsdk", ob)
+    with OrbbecCamera(width=W, height=H) as cam:
+        frame = cam.read()
+        cam.read()
+    color_profile = ob.enabled[0]
+    assert (color_profile.get_width(), color_profile.get_height()) == (W, H)
+    assert color_profile.get_format() is ob.OBFormat.RGB
+    _check_orbbec_frame(frame)
+    assert ob.waits[:2] == [5000, 1000] and ob.starts == ob.stops == 1
+
+
+@pytest.mark.parametrize("fmt", [f for f in COLOR_FORMATS if f != "RGB"])
+def test_orbbec_converts_every_format_the_default_profile_can_have(monkeypatch, fmt):
+    # No RGB profile at the requested size: the adapter takes the default profile.
+    ob = fake_ob.make(color_profiles=((1280, 720, "MJPG", 30),), default_format=fmt)
+    monkeypatch.setitem(sys.modules, "pyorbbecsdk", ob)
+    with OrbbecCamera(width=W, height=H) as cam:
+        frame = cam.read()
+    assert ob.enabled[0].get_format() is ob.OBFormat[fmt]
+    _check_orbbec_frame(frame, exact=fmt in ("BGR", "BGRA", "RGBA", "MJPG"))
+
+
+def test_orbbec_refuses_a_colour_format_it_cannot_convert_by_name(monkeypatch):
+    ob = fake_ob.make(color_profiles=(), default_format="H264")
+    monkeypatch.setitem(sys.modules, "pyorbbecsdk", ob)
+    with OrbbecCamera(width=W, height=H) as cam, pytest.raises(HardwareError, match="H264"):
+        cam.read()
+
+
+def test_orbbec_first_frame_may_take_seconds_and_a_late_one_times_out(monkeypatch):
+    ob = fake_ob.make(arrival_ms=(4000, 33, 1500))
+    monkeypatch.setitem(sys.modules, "pyorbbecsdk", ob)
+    with OrbbecCamera(width=W, height=H) as cam:
+        assert cam.read() is not None  # 4 s: within the first frame's 5 s
+        assert cam.read() is not None
+        with pytest.raises(FrameTimeoutError, match="no frame set in 1 s"):
+            cam.read()  # 1.5 s
+        assert cam.read() is not None  # the rest of it arrives within the next 1 s
+
+
+def test_orbbec_releases_the_pipeline_when_start_fails_part_way(monkeypatch):
+    ob = fake_ob.make(camera_param_error=True)
+    monkeypatch.setitem(sys.modules, "pyorbbecsdk", ob)
+    cam = OrbbecCamera(width=W, height=H)
+    with pytest.raises(HardwareError, match="no camera parameters"):
+        cam.start()
+    assert not cam.started and ob.starts == ob.stops == 1
 
 
 def test_orbbec_without_a_device_or_sdk(monkeypatch):
-    monkeypatch.setitem(sys.modules, "pyorbbecsdk", _fake_ob(no_device=True))
+    monkeypatch.setitem(sys.modules, "pyorbbecsdk", fake_ob.make(no_device=True))
     with pytest.raises(HardwareError, match="no Orbbec device"):
         OrbbecCamera().start()
     monkeypatch.setitem(sys.modules, "pyorbbecsdk", None)

@@ -15,9 +15,28 @@ import numpy as np
 from numpy.typing import NDArray
 
 from unsnap.errors import HardwareError, MissingDependencyError
-from unsnap.perception.camera import DeviceCamera
+from unsnap.perception.camera import DeviceCamera, FrameTimeoutError
 from unsnap.perception.frame import CameraFrame
 from unsnap.perception.intrinsics import CameraIntrinsics
+
+_PACKED: dict[str, tuple[int, int | None]] = {
+    # OBFormat name: (bytes per pixel, cv2 conversion to RGB; None: already RGB)
+    "RGB": (3, None),
+    "BGR": (3, cv2.COLOR_BGR2RGB),
+    "RGBA": (4, cv2.COLOR_RGBA2RGB),
+    "BGRA": (4, cv2.COLOR_BGRA2RGB),
+    "YUYV": (2, cv2.COLOR_YUV2RGB_YUYV),
+    "YUY2": (2, cv2.COLOR_YUV2RGB_YUY2),  # the same bytes as YUYV, a distinct OBFormat
+    "UYVY": (2, cv2.COLOR_YUV2RGB_UYVY),
+}
+_PLANAR_420: dict[str, int] = {
+    # 4:2:0 formats: a full-size Y plane, then chroma at half size (h * 3/2 rows of w bytes)
+    "NV12": cv2.COLOR_YUV2RGB_NV12,
+    "NV21": cv2.COLOR_YUV2RGB_NV21,
+    "I420": cv2.COLOR_YUV2RGB_I420,
+}
+COLOR_FORMATS: tuple[str, ...] = ("MJPG", *_PACKED, *_PLANAR_420)
+"""The colour formats `color_to_rgb` converts (OBFormat names)."""
 
 
 def _import_ob() -> Any:
@@ -49,45 +68,50 @@ def intrinsics_from_ob(intr: Any, dist: Any) -> CameraIntrinsics:
     )
 
 
-def color_to_rgb(ob: Any, frame: Any) -> NDArray[np.uint8]:
-    """An Orbbec colour frame in RGB, BGR, MJPG, YUYV or UYVY -> (h, w, 3) uint8 RGB."""
+def _format_name(fmt: Any) -> str:
+    return str(getattr(fmt, "name", fmt)).split(".")[-1]
+
+
+def color_to_rgb(frame: Any) -> NDArray[np.uint8]:
+    """An Orbbec colour frame -> (h, w, 3) uint8 RGB, for every format in `COLOR_FORMATS`;
+    `HardwareError` naming the format for any other, or for data of the wrong size."""
     w, h = int(frame.get_width()), int(frame.get_height())
-    fmt = frame.get_format()
+    name = _format_name(frame.get_format())
     data = np.asanyarray(frame.get_data(), dtype=np.uint8).reshape(-1)
-    if fmt == ob.OBFormat.RGB:
-        return np.ascontiguousarray(data.reshape(h, w, 3))
-    if fmt == ob.OBFormat.BGR:
-        return np.ascontiguousarray(data.reshape(h, w, 3)[:, :, ::-1])
-    if fmt == ob.OBFormat.MJPG:
+    if name == "MJPG":
         bgr = cv2.imdecode(data, cv2.IMREAD_COLOR)
         if bgr is None:
             raise HardwareError("Orbbec delivered an undecodable MJPG frame")
         return np.ascontiguousarray(cv2.cvtColor(bgr, cv2.COLOR_BGR2RGB))
-    if fmt == ob.OBFormat.YUYV:
-        return np.ascontiguousarray(cv2.cvtColor(data.reshape(h, w, 2), cv2.COLOR_YUV2RGB_YUYV))
-    if fmt == ob.OBFormat.UYVY:
-        return np.ascontiguousarray(cv2.cvtColor(data.reshape(h, w, 2), cv2.COLOR_YUV2RGB_UYVY))
-    raise HardwareError(f"Orbbec colour format {fmt} is not supported; configure RGB or MJPG")
+    if name in _PACKED:
+        channels, code = _PACKED[name]
+        shape: tuple[int, ...] = (h, w, channels)
+    elif name in _PLANAR_420:
+        code, shape = _PLANAR_420[name], (h * 3 // 2, w)
+        if w % 2 or h % 2:
+            raise HardwareError(f"Orbbec {name} frame of odd size {w}x{h} px")
+    else:
+        raise HardwareError(
+            f"Orbbec colour format {name} is not supported (supported: "
+            f"{', '.join(COLOR_FORMATS)}); configure an RGB or MJPG colour profile"
+        )
+    if data.size != int(np.prod(shape)):
+        raise HardwareError(
+            f"Orbbec {name} frame of {w}x{h} px has {data.size} bytes, expected {np.prod(shape)}"
+        )
+    img = data.reshape(shape)
+    return np.ascontiguousarray(img if code is None else cv2.cvtColor(img, code))
 
 
 class OrbbecCamera(DeviceCamera):
     """Orbbec colour + depth, depth aligned to colour.
 
-    Args:
-        width, height, fps: requested colour profile; if the device lacks it, its default
-            colour profile is used and `intrinsics` reports what was chosen.
-        timeout_s: how long `read` waits for a frame set [s].
+    Keyword arguments as `DeviceCamera`'s: width, height, fps are the requested colour
+    profile (RGB); if the device lacks it, its default colour profile is used (any format in
+    `COLOR_FORMATS`) and `intrinsics` reports what was chosen.
     """
 
     device = "Orbbec"
-
-    def __init__(
-        self, *, width: int = 640, height: int = 480, fps: int = 30, timeout_s: float = 1.0
-    ) -> None:
-        super().__init__(width=width, height=height, fps=fps, timeout_s=timeout_s)
-        self._ob: Any = None
-        self._pipeline: Any = None
-        self._align: Any = None
 
     def _start(self) -> None:
         ob = _import_ob()
@@ -102,7 +126,7 @@ class OrbbecCamera(DeviceCamera):
                 color_profile = colors.get_video_stream_profile(
                     self.width, self.height, ob.OBFormat.RGB, self.fps
                 )
-            except Exception:
+            except Exception:  # OBError: no such profile
                 color_profile = colors.get_default_video_stream_profile()
             depth_profile = pipeline.get_stream_profile_list(
                 ob.OBSensorType.DEPTH_SENSOR
@@ -112,25 +136,25 @@ class OrbbecCamera(DeviceCamera):
             pipeline.start(config)
         except Exception as e:
             raise HardwareError(f"Orbbec failed to start colour + depth streams: {e}") from None
-        param = pipeline.get_camera_param()
+        self._pipeline = pipeline  # streaming: from here on `_stop` must release it
+        try:
+            param = pipeline.get_camera_param()
+        except Exception as e:
+            raise HardwareError(f"Orbbec gave no camera parameters: {e}") from None
         self._intrinsics = intrinsics_from_ob(param.rgb_intrinsic, param.rgb_distortion)
         self._align = ob.AlignFilter(align_to_stream=ob.OBStreamType.COLOR_STREAM)
-        self._ob = ob
-        self._pipeline = pipeline
 
-    def _stop(self) -> None:
-        if self._pipeline is not None:
-            try:
-                self._pipeline.stop()
-            finally:
-                self._pipeline = None
-
-    def _read(self) -> CameraFrame | None:
-        deadline = time.monotonic() + self.timeout_s
+    def _wait_frame(self, timeout_s: float) -> CameraFrame:
+        # pyorbbecsdk returns None once the whole wait passed without a frame set. One that
+        # lacks a stream or fails to align is skipped while time is left.
+        deadline = time.monotonic() + timeout_s
         while True:
-            frames = self._pipeline.wait_for_frames(max(1, int(self.timeout_s * 1000)))
+            left_ms = max(1, round((deadline - time.monotonic()) * 1000))
+            frames = self._pipeline.wait_for_frames(left_ms)
             t = time.monotonic()
-            if frames is not None and frames.get_color_frame() and frames.get_depth_frame():
+            if frames is None:
+                raise FrameTimeoutError(f"Orbbec delivered no frame set in {timeout_s:g} s")
+            if frames.get_color_frame() and frames.get_depth_frame():
                 aligned = self._align.process(frames)
                 if aligned:
                     aligned = aligned.as_frame_set()
@@ -138,11 +162,11 @@ class OrbbecCamera(DeviceCamera):
                     depth_frame = aligned.get_depth_frame()
                     if color_frame and depth_frame:
                         break
-            if t > deadline:
-                raise HardwareError(
-                    f"Orbbec delivered no aligned frame set in {self.timeout_s:g} s"
+            if t >= deadline:
+                raise FrameTimeoutError(
+                    f"Orbbec delivered no complete aligned frame set in {timeout_s:g} s"
                 )
-        color = color_to_rgb(self._ob, color_frame)
+        color = color_to_rgb(color_frame)
         h, w = int(depth_frame.get_height()), int(depth_frame.get_width())
         raw = np.frombuffer(depth_frame.get_data(), dtype=np.uint16).reshape(h, w)
         # Orbbec depth is uint16 times get_depth_scale() in millimetres.

@@ -12,16 +12,12 @@ from typing import Any
 import numpy as np
 
 from unsnap.errors import HardwareError, MissingDependencyError
-from unsnap.perception.camera import DeviceCamera
+from unsnap.perception import lens
+from unsnap.perception.camera import SDK_TIMEOUT_S, DeviceCamera, FrameTimeoutError
 from unsnap.perception.frame import CameraFrame
 from unsnap.perception.intrinsics import CameraIntrinsics
 
-_MODEL_NAMES = {
-    "none": "none",
-    "brown_conrady": "brown_conrady",
-    "inverse_brown_conrady": "inverse_brown_conrady",
-    "modified_brown_conrady": "modified_brown_conrady",
-}
+_TIMEOUT_MESSAGE = "Frame didn't arrive within"  # librealsense src/pipeline/pipeline.cpp
 
 
 def _import_rs() -> Any:
@@ -35,13 +31,16 @@ def _import_rs() -> Any:
 
 
 def intrinsics_from_rs(intr: Any) -> CameraIntrinsics:
-    """`rs.intrinsics` -> `CameraIntrinsics` (RealSense pixel coordinates are pixel-centred)."""
+    """`rs.intrinsics` -> `CameraIntrinsics`, with librealsense's lens model of the same name
+    (`unsnap.perception.lens`). RealSense pixel coordinates are pixel-centred."""
     model = str(intr.model).split(".")[-1]
-    if model not in _MODEL_NAMES:
-        coeffs = [float(c) for c in intr.coeffs]
+    coeffs = tuple(float(c) for c in intr.coeffs)
+    if model not in lens.MODELS:
         if any(coeffs):
             raise HardwareError(f"RealSense distortion model {model!r} is not supported")
-        model = "none"
+        model, coeffs = "none", ()
+    if model == "ftheta":
+        coeffs = coeffs[:1]
     return CameraIntrinsics(
         width=int(intr.width),
         height=int(intr.height),
@@ -49,8 +48,8 @@ def intrinsics_from_rs(intr: Any) -> CameraIntrinsics:
         fy=float(intr.fy),
         cx=float(intr.ppx),
         cy=float(intr.ppy),
-        model=_MODEL_NAMES[model],
-        coeffs=tuple(float(c) for c in intr.coeffs) if model != "none" else (),
+        model=model,
+        coeffs=coeffs if model != "none" else (),
     )
 
 
@@ -61,7 +60,8 @@ class RealSenseCamera(DeviceCamera):
         serial: device serial number; None takes the first connected device.
         width, height: colour and depth resolution [px].
         fps: frame rate [Hz] (6, 15, 30, 60 on most models).
-        timeout_s: how long `read` waits for a frame [s].
+        timeout_s: how long `read` waits for a frame set [s].
+        first_frame_timeout_s: how long the first `read` after `start` waits [s].
     """
 
     device = "RealSense"
@@ -74,11 +74,16 @@ class RealSenseCamera(DeviceCamera):
         height: int = 480,
         fps: int = 30,
         timeout_s: float = 1.0,
+        first_frame_timeout_s: float = SDK_TIMEOUT_S,
     ) -> None:
-        super().__init__(width=width, height=height, fps=fps, timeout_s=timeout_s)
+        super().__init__(
+            width=width,
+            height=height,
+            fps=fps,
+            timeout_s=timeout_s,
+            first_frame_timeout_s=first_frame_timeout_s,
+        )
         self.serial = serial
-        self._pipeline: Any = None
-        self._align: Any = None
         self._depth_scale = 0.001
 
     def _start(self) -> None:
@@ -100,27 +105,22 @@ class RealSenseCamera(DeviceCamera):
             raise HardwareError(
                 f"RealSense failed to start {self.width}x{self.height}@{self.fps}: {e}"
             ) from None
+        self._pipeline = pipeline  # streaming: from here on `_stop` must release it
         self._depth_scale = float(profile.get_device().first_depth_sensor().get_depth_scale())
         color_profile = profile.get_stream(rs.stream.color).as_video_stream_profile()
         # After aligning depth to colour, both images share the colour stream's intrinsics.
         self._intrinsics = intrinsics_from_rs(color_profile.get_intrinsics())
         self._align = rs.align(rs.stream.color)
-        self._pipeline = pipeline
 
-    def _stop(self) -> None:
-        if self._pipeline is not None:
-            try:
-                self._pipeline.stop()
-            finally:
-                self._pipeline = None
-
-    def _read(self) -> CameraFrame | None:
+    def _wait_frame(self, timeout_s: float) -> CameraFrame:
         try:
-            frames = self._pipeline.wait_for_frames(int(self.timeout_s * 1000))
+            frames = self._pipeline.wait_for_frames(max(1, round(timeout_s * 1000)))
         except RuntimeError as e:
-            raise HardwareError(
-                f"RealSense delivered no frame in {self.timeout_s:g} s: {e}"
-            ) from None
+            if _TIMEOUT_MESSAGE in str(e):
+                raise FrameTimeoutError(
+                    f"RealSense delivered no frame set in {timeout_s:g} s ({e})"
+                ) from None
+            raise HardwareError(f"RealSense stream failed: {e}") from None
         t = time.monotonic()
         aligned = self._align.process(frames)
         color_frame = aligned.get_color_frame()
@@ -130,4 +130,10 @@ class RealSenseCamera(DeviceCamera):
         color = np.ascontiguousarray(np.asanyarray(color_frame.get_data()), dtype=np.uint8)
         raw = np.asanyarray(depth_frame.get_data())
         depth = raw.astype(np.float32) * np.float32(self._depth_scale)
+        K = self.intrinsics
+        if color.shape[:2] != (K.height, K.width) or depth.shape != (K.height, K.width):
+            raise HardwareError(
+                f"RealSense colour {color.shape[1]}x{color.shape[0]} px and aligned depth "
+                f"{depth.shape[1]}x{depth.shape[0]} px, intrinsics for {K.width}x{K.height} px"
+            )
         return CameraFrame(timestamp_s=t, color=color, depth_m=depth, intrinsics=self.intrinsics)

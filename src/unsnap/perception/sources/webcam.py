@@ -72,6 +72,7 @@ class WebcamCamera(CameraSource):
             raise HardwareError(
                 f"cannot open OpenCV capture device {self.device!r} (is a camera connected?)"
             )
+        self._cap = cap  # open: from here on `_stop` must release it
         if not self._is_file:
             w, h, fps = self.requested
             cap.set(cv2.CAP_PROP_FRAME_WIDTH, w)
@@ -79,14 +80,12 @@ class WebcamCamera(CameraSource):
             cap.set(cv2.CAP_PROP_FPS, fps)
         ok, bgr = cap.read()
         if not ok or bgr is None:
-            cap.release()
             raise HardwareError(f"capture device {self.device!r} opened but delivered no frame")
         h, w = bgr.shape[:2]
         if self._given is None:
             self._intrinsics = CameraIntrinsics.from_hfov(width=w, height=h, hfov_rad=self.hfov_rad)
         elif (self._given.width, self._given.height) != (w, h):
             self._intrinsics = self._given.scaled(w, h)
-        self._cap = cap
         self._first = bgr
 
     def _stop(self) -> None:
