@@ -64,6 +64,15 @@ def experiment(
         float,
         typer.Option(min=0.005, max=10.0, help="Time between fiducial camera frames, in seconds."),
     ] = 0.2,
+    perturb: Annotated[
+        bool,
+        typer.Option(
+            "--perturb",
+            help="Draw each trial's physics from its seed (friction, masses, snap-fit "
+            "stiffness and undercut, grip force, start pose, sensor noise; ranges in "
+            "unsnap.experiments.perturb); the drawn values go into results.json.",
+        ),
+    ] = False,
 ) -> None:
     """Run the paper's evaluation in simulation: every method for N trials with the
     simulated operator (the same seeds for every method), in parallel worker processes.
@@ -71,6 +80,8 @@ def experiment(
     reasons, times, peak forces, pose deviation, fiducial error) and PNG plots into --out.
 
     Example: unsnap experiment --methods baseline,comparison,proposed --trials 10 --workers 2 --out runs/experiment
+
+    Robustness sweep: unsnap experiment --methods proposed --trials 20 --perturb --out runs/perturbed
     """
     from unsnap.experiments.fiducial import FiducialConfig
     from unsnap.experiments.methods import resolve_methods
@@ -89,6 +100,7 @@ def experiment(
             workers=workers,
             timeout=timeout,
             fiducial=fid,
+            perturb=perturb,
         )
     except UnsnapError as e:
         err.print(f"[red]error:[/red] {e}")
@@ -104,6 +116,7 @@ def experiment(
             *(["--ablation"] if ablation else []),
             f"--timeout {timeout:g}",
             f"--fiducial-period {fiducial_period:g}" if fiducial else "--no-fiducial",
+            *(["--perturb"] if perturb else []),
         ]
     )
     n = len(specs) * trials

@@ -16,6 +16,7 @@ import numpy as np
 
 from unsnap.experiments.methods import MethodSpec
 from unsnap.experiments.metrics import SCALED_DURATION, band, mean_sd, scaled_time_axis
+from unsnap.experiments.perturb import PerturbationRanges
 from unsnap.experiments.runner import ExperimentConfig
 from unsnap.experiments.trial import ERROR, TrialRecord
 from unsnap.teleop.phases import Failure
@@ -115,6 +116,8 @@ def _config_dict(config: ExperimentConfig) -> dict[str, Any]:
         "fiducial": None if config.fiducial is None else asdict(config.fiducial),
         "monitors": None if config.monitors is None else asdict(config.monitors),
         "scaled_duration_s": SCALED_DURATION,
+        "perturb": config.perturb,
+        "perturbation_ranges": asdict(PerturbationRanges()) if config.perturb else None,
     }
 
 

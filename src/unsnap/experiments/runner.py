@@ -19,7 +19,8 @@ class ExperimentConfig:
     """methods: in report order; trials per method, with seeds seed, seed + 1, ... (the
     same list for every method, so methods meet the same operator behaviour); workers:
     processes (1 runs in this process); timeout [s] per session; fiducial: the marker
-    measurement (None: off); monitors: failure thresholds (None: the session's defaults)."""
+    measurement (None: off); monitors: failure thresholds (None: the session's defaults);
+    perturb: each trial's physics drawn from its seed (`experiments.perturb`)."""
 
     methods: tuple[MethodSpec, ...]
     trials: int = 10
@@ -28,6 +29,7 @@ class ExperimentConfig:
     timeout: float = 40.0
     fiducial: FiducialConfig | None = field(default_factory=FiducialConfig)
     monitors: MonitorConfig | None = None
+    perturb: bool = False
 
     def __post_init__(self) -> None:
         if not self.methods:
@@ -50,7 +52,14 @@ class ExperimentConfig:
         """Every trial, seed-major (each seed's methods together, so a partial run is
         balanced across methods)."""
         return [
-            TrialSpec(m, s, timeout=self.timeout, fiducial=self.fiducial, monitors=self.monitors)
+            TrialSpec(
+                m,
+                s,
+                timeout=self.timeout,
+                fiducial=self.fiducial,
+                monitors=self.monitors,
+                perturb=self.perturb,
+            )
             for s in self.seeds
             for m in self.methods
         ]

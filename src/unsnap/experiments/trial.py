@@ -30,13 +30,15 @@ ERROR = "error"
 class TrialSpec:
     """What to run: `method` with operator and sensor seed `seed`; timeout [s] of the
     session; fiducial: the marker measurement (None: off); monitors: failure thresholds
-    (None: the session's defaults, the same for every method)."""
+    (None: the session's defaults, the same for every method); perturb: the cell's physics
+    drawn from the seed (`experiments.perturb`), else nominal."""
 
     method: MethodSpec
     seed: int
     timeout: float = 40.0
     fiducial: FiducialConfig | None = field(default_factory=FiducialConfig)
     monitors: MonitorConfig | None = None
+    perturb: bool = False
 
 
 @dataclass
@@ -84,19 +86,29 @@ class TrialRecord:
     wall_time_s: float = math.nan
     transitions: list[dict[str, Any]] = field(default_factory=list)
     notes: list[str] = field(default_factory=list)
+    perturbation: dict[str, Any] | None = None  # the drawn PhysicsVariation; None: nominal
 
     SERIES: ClassVar[tuple[str, ...]] = (
         "deviation_scaled",
         "marker_deviation_scaled",
         "marker_truth_deviation_scaled",
     )
-    NESTED: ClassVar[tuple[str, ...]] = ("transitions", "notes")
+    NESTED: ClassVar[tuple[str, ...]] = ("transitions", "notes", "perturbation")
 
     def row(self) -> dict[str, Any]:
-        """The scalar fields (one CSV row)."""
+        """The scalar fields (one CSV row), the drawn physics flattened as perturb.* columns."""
         d = asdict(self)
         for k in (*self.SERIES, *self.NESTED):
             d.pop(k)
+        for k, v in (self.perturbation or {}).items():
+            if k == "mass_scale":
+                for part, f in v:
+                    d[f"perturb.mass_scale.{part}"] = f
+            elif k == "housing_offset":
+                for name, x in zip(("dx_m", "dy_m", "yaw_rad"), v, strict=True):
+                    d[f"perturb.housing_offset.{name}"] = x
+            else:
+                d[f"perturb.{k}"] = v
         return d
 
 
@@ -115,7 +127,13 @@ def _run(spec: TrialSpec) -> TrialRecord:
     from unsnap.teleop.build import build_session
 
     cfg = spec.method.session_config(timeout=spec.timeout, monitors=spec.monitors)
-    session = build_session(cfg, seed=spec.seed)
+    variation = None
+    if spec.perturb:
+        from unsnap.assembly.builtin import load_builtin
+        from unsnap.experiments.perturb import draw_variation
+
+        variation = draw_variation(spec.seed, list(load_builtin().parts))
+    session = build_session(cfg, seed=spec.seed, variation=variation)
     rig = FiducialRig(session.cell, spec.fiducial) if spec.fiducial is not None else None
     observations = []
     try:
@@ -183,6 +201,7 @@ def _run(spec: TrialSpec) -> TrialRecord:
         deviation_scaled=[float(v) for v in scaled],
         transitions=result.summary()["transitions"],
         notes=list(result.notes),
+        perturbation=None if variation is None else variation.as_dict(),
     )
     if observations:
         _marker_metrics(rec, observations, duration)

@@ -3,16 +3,24 @@ snap-fits, the affordance computed from the assembly's geometry, a seeded operat
 
 from __future__ import annotations
 
+from dataclasses import replace
 from functools import lru_cache
 from pathlib import Path
 
 import numpy as np
 
+from unsnap.affordance.directions import resolve_lateral_modes
 from unsnap.assembly.builtin import load_builtin
 from unsnap.assembly.model import Assembly
 from unsnap.robots.sim.appliance import appliance_for, attach_snapfits
 from unsnap.robots.sim.cell import CellConfig
 from unsnap.robots.sim.sim import SimCell
+from unsnap.robots.sim.variation import (
+    PhysicsVariation,
+    apply_to_bodies,
+    apply_to_model,
+    vary_assembly,
+)
 from unsnap.teleop.affordances import part_affordances
 from unsnap.teleop.backend import SimBackend
 from unsnap.teleop.operator import OperatorConfig, SimulatedOperator
@@ -60,17 +68,36 @@ def build_session(
     snapfits: bool = True,
     snapfit_law: dict[str, float] | None = None,
     ground_truth: bool = True,
+    variation: PhysicsVariation | None = None,
 ) -> Session:
     """A session on a fresh simulated cell. The same seed gives the same operator and
     the same sensor noise. Without `ground_truth` the session knows only what hardware
     would tell it (joints, wrist wrenches, grippers; the parts at their start poses, no
-    hook states): the snap-fits still act in the physics, unseen."""
+    hook states): the snap-fits still act in the physics, unseen. A `variation` changes
+    the physics of the cell (friction, masses, hooks, grip force, where the appliance
+    stands, sensor noise); the session and the operator still see the nominal assembly."""
     asm = assembly or load_builtin()
     cfg = config or SessionConfig(fixation_part=_fixation_part(asm), target_part=asm.target)
     bodies, welds = appliance_for(asm)
-    cell = SimCell(CellConfig(bodies=bodies, welds=welds, seed=seed))
-    law = dict(SNAPFIT_LAW if snapfit_law is None else snapfit_law)
-    laws = attach_snapfits(cell, asm, **law) if snapfits else []
+    cell_cfg = CellConfig(bodies=bodies, welds=welds, seed=seed)
+    physics_asm = asm
+    if variation is not None:
+        cell_cfg = replace(
+            cell_cfg,
+            bodies=apply_to_bodies(bodies, variation),
+            table_friction=variation.table_friction,
+            ft_noise_std=tuple(s * variation.ft_noise_scale for s in cell_cfg.ft_noise_std),  # type: ignore[arg-type]
+        )
+        physics_asm = vary_assembly(asm, variation)
+        if variation.grip_force is not None:
+            cfg = replace(cfg, grip_force=variation.grip_force)
+    cell = SimCell(cell_cfg)
+    if variation is not None:
+        apply_to_model(cell.model, variation)
+    law: dict = dict(SNAPFIT_LAW if snapfit_law is None else snapfit_law)
+    if physics_asm is not asm:
+        law["lateral"] = resolve_lateral_modes(asm)
+    laws = attach_snapfits(cell, physics_asm, **law) if snapfits else []
 
     names = [[m.name for m in law.mates] for law in laws]
 

@@ -9,7 +9,7 @@ import numpy as np
 import pytest
 
 from unsnap.assembly.builtin import load_builtin
-from unsnap.robots.sim.appliance import WALL_SOLMIX, appliance_for
+from unsnap.robots.sim.appliance import WALL_PRIORITY, appliance_for
 from unsnap.robots.sim.cell import GeomSpec
 
 PP_MODULUS = 1.3e9  # [Pa] the cover's hooks (and so the cover) are PP
@@ -23,7 +23,7 @@ def bodies():
 
 
 def _walls(body):
-    return [g for g in body.geoms if g.solmix == WALL_SOLMIX]
+    return [g for g in body.geoms if g.priority == WALL_PRIORITY]
 
 
 def test_only_the_covers_flanges_behind_its_front_face_are_flexible(bodies):
@@ -40,7 +40,7 @@ def test_only_the_covers_flanges_behind_its_front_face_are_flexible(bodies):
         assert thin in (0, 2)
         assert (thin == 0 and abs(pos[0]) > 0.4) or (thin == 2 and pos[2] > 0.55)
         assert pos[1] > 0.0
-    stiff = [g for g in cover.geoms if g.solmix != WALL_SOLMIX]
+    stiff = [g for g in cover.geoms if g.priority != WALL_PRIORITY]
     assert all(g.solref == GeomSpec.solref for g in stiff)
     # The front plate (thin along y) and the pull lip (in front of the face, y < 0, where the
     # gripper pinches it) stay stiff.

@@ -32,7 +32,7 @@ from unsnap.robots.sim.cell import BodySpec, GeomSpec, WeldSpec
 PART_COLOURS = ((0.82, 0.83, 0.80, 1.0), (0.93, 0.93, 0.90, 0.55), (0.6, 0.7, 0.8, 1.0))
 PART_FRICTION = (0.5, 0.005, 0.0001)
 WALL_TIMECONST = (GeomSpec.solref[0], 0.05)  # [s] bounds of a flexible wall's time constant
-WALL_SOLMIX = 100.0  # the wall's compliance governs its contacts
+WALL_PRIORITY = 1  # the wall's compliance governs its contacts (see GeomSpec.priority)
 PLATE_RATIO = 0.25  # a box is a wall when its thinnest half size is below this x its largest
 
 
@@ -59,7 +59,7 @@ def appliance_bodies(assembly: Assembly) -> tuple[BodySpec, ...]:
                 rgba=rgba,
                 friction=PART_FRICTION,
                 solref=(walls[j], 1.0) if j in walls else GeomSpec.solref,
-                solmix=WALL_SOLMIX if j in walls else GeomSpec.solmix,
+                priority=WALL_PRIORITY if j in walls else GeomSpec.priority,
             )
             for j, (c, h) in enumerate(zip(centres, halves, strict=True))
         )

@@ -2,10 +2,17 @@
 
 MuJoCo collides a mesh as its convex hull, which turns a thin-walled housing into a solid
 block. Our parts are built from axis-aligned plates with booleans, so they decompose into
-boxes: the distinct vertex coordinates along each axis cut space into a grid, each grid
-cell is inside or outside the mesh (tested at its centre), and runs of inside cells are
-merged greedily into boxes. Axis-aligned geometry comes out exact; curved or slanted
-faces become staircases no coarser than the mesh's own vertex spacing.
+boxes: planes cut space into a grid, each grid cell is inside or outside the mesh (tested
+at its centre), and runs of inside cells are merged greedily into boxes.
+
+The grid comes from the solid, not from its triangulation, so two boolean libraries (or
+two releases of one) that triangulate the same shape differently give the same boxes:
+along each axis the cuts are the planes of the faces square to that axis (where a flat
+wall is, whatever its triangles), plus, where faces are slanted or curved with respect to
+that axis, a lattice of cuts at fixed multiples of `stair_step` (a staircase anchored to
+the coordinate origin, not to the vertices a triangulation happened to put there).
+Axis-aligned geometry comes out exact; curved or slanted faces become staircases of
+`stair_step`.
 """
 
 from __future__ import annotations
@@ -16,9 +23,12 @@ import trimesh
 from unsnap.errors import MeshError
 from unsnap.geometry.se3 import F64
 
+SQUARE = 1.0 - 1e-6  # a face is square to an axis when |n . axis| exceeds this
+COORD_DECIMALS = 6  # plane coordinates are compared at 1 um
 
-def _axis_cuts(values: F64, min_gap: float) -> F64:
-    v = np.unique(np.round(values, 7))
+
+def _merge(values: F64, min_gap: float) -> F64:
+    v = np.unique(values)
     keep = [v[0]]
     for x in v[1:]:
         if x - keep[-1] >= min_gap:
@@ -28,16 +38,41 @@ def _axis_cuts(values: F64, min_gap: float) -> F64:
     return np.array(keep)
 
 
+def axis_cuts(mesh: trimesh.Trimesh, axis: int, *, stair_step: float, min_gap: float) -> F64:
+    """The grid's cut coordinates along `axis` [m] (see the module docstring)."""
+    n = mesh.face_normals[:, axis]
+    tri = mesh.vertices[mesh.faces][:, :, axis]  # (m, 3) the faces' vertex coordinates
+    square = np.abs(n) > SQUARE
+    planes = np.round(tri[square].mean(axis=1), COORD_DECIMALS)
+    lo, hi = float(mesh.bounds[0, axis]), float(mesh.bounds[1, axis])
+    planes = np.concatenate([planes, np.round([lo, hi], COORD_DECIMALS)])
+    slanted = ~square & (np.abs(n) > 1.0 - SQUARE)
+    if slanted.any():
+        s_lo, s_hi = float(tri[slanted].min()), float(tri[slanted].max())
+        lattice = stair_step * np.arange(
+            np.ceil(s_lo / stair_step), np.floor(s_hi / stair_step) + 1
+        )
+        # a lattice cut next to a wall's plane would only make a sliver: the plane wins
+        near = np.abs(lattice[:, None] - planes[None, :]).min(axis=1) < min_gap
+        planes = np.concatenate([planes, np.round(lattice[~near], COORD_DECIMALS)])
+    return _merge(planes, min_gap)
+
+
 def box_decomposition(
-    mesh: trimesh.Trimesh, *, min_gap: float = 5e-4, max_cells: int = 3_000_000
+    mesh: trimesh.Trimesh,
+    *,
+    stair_step: float = 0.01,
+    min_gap: float = 5e-4,
+    max_cells: int = 3_000_000,
 ) -> tuple[F64, F64]:
     """Boxes covering the inside of `mesh`: centres (k, 3) and half sizes (k, 3) [m].
 
-    min_gap [m]: grid lines closer than this are merged (the staircase resolution).
+    stair_step [m]: the staircase of slanted and curved faces; min_gap [m]: cuts closer
+    than this are merged (no box is thinner, except where the part itself is).
     """
     if not mesh.is_watertight:
         raise MeshError(f"box decomposition needs a watertight mesh ({len(mesh.faces)} faces)")
-    cuts = [_axis_cuts(mesh.vertices[:, k], min_gap) for k in range(3)]
+    cuts = [axis_cuts(mesh, k, stair_step=stair_step, min_gap=min_gap) for k in range(3)]
     shape = tuple(len(c) - 1 for c in cuts)
     n = int(np.prod(shape))
     if n > max_cells:

@@ -56,9 +56,10 @@ class GeomSpec:
     # Stiff contacts: thin parts squeezed by a gripper must not sink through the pads.
     solref: tuple[float, float] = (0.004, 1.0)
     solimp: tuple[float, ...] = (0.95, 0.99, 0.001, 0.5, 2.0)
-    # MuJoCo mixes two geoms' solref by solmix weight: a large value makes this geom's
-    # contact compliance govern every contact it takes part in.
-    solmix: float = 1.0
+    # MuJoCo takes a contact's solref, solimp, friction and condim from the geom of higher
+    # priority (equal priorities mix them); a flexible wall outranks the stiff part geoms so
+    # its compliance governs its contacts, and the finger pads outrank the walls.
+    priority: int = 0
 
 
 @dataclass(frozen=True)
@@ -186,7 +187,7 @@ def _add_geom(body: mujoco.MjsBody, spec: mujoco.MjSpec, name: str, g: GeomSpec)
         condim=4,
         solref=list(g.solref),
         solimp=list(g.solimp),
-        solmix=g.solmix,
+        priority=g.priority,
     )
     if g.kind == "box":
         body.add_geom(type=mujoco.mjtGeom.mjGEOM_BOX, size=list(g.size), **kw)

@@ -16,6 +16,10 @@ from unsnap.robots.sim.iiwa import collision_bits
 
 FINGER_KP = 20000.0  # [N/m] stiff enough that 130 N saturates at 6.5 mm of squeeze
 PAD_FRICTION = (1.0, 0.01, 0.0001)  # slide, torsional [m], rolling [m]: rubber-like pads
+# A pad outranks every part geom (flexible walls included, `appliance.WALL_PRIORITY`): a pinch
+# squeezes a wall through its thickness, where the wall does not bend, and the rubber's
+# friction holds whatever it touches.
+PAD_PRIORITY = 2
 
 
 def add_hande(
@@ -80,6 +84,7 @@ def add_hande(
             mass=g.finger_mass,
             rgba=[0.6, 0.6, 0.62, 1],
             friction=list(PAD_FRICTION),
+            priority=PAD_PRIORITY,
             condim=4,
             contype=contype,
             conaffinity=conaffinity,
