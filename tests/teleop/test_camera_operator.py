@@ -6,6 +6,7 @@ MediaPipe pipeline tracks it; no browser, no hardware."""
 from __future__ import annotations
 
 import queue
+import sys
 import time
 from pathlib import Path
 
@@ -16,15 +17,17 @@ import typer
 from typer.testing import CliRunner
 
 from tests.opencv_doc import OPENCV_DOC, opencv_doc_image
-from unsnap.errors import ConfigError, NotConnectedError
+from tests.perception import fake_pyrealsense2 as fake_rs
+from unsnap.errors import ConfigError, HardwareError, NotConnectedError
 from unsnap.geometry.se3 import make_transform, rotvec_to_matrix
 from unsnap.perception.calibration import CameraCalibration, save_calibration
-from unsnap.perception.camera import CameraSource
+from unsnap.perception.camera import CameraSource, FrameTimeoutError
 from unsnap.perception.frame import CameraFrame
 from unsnap.perception.hand_landmarks import WRIST
 from unsnap.perception.hand_pose import HandPose
 from unsnap.perception.hand_tracker import TrackResult
 from unsnap.perception.intrinsics import CameraIntrinsics
+from unsnap.perception.sources.realsense import RealSenseCamera
 from unsnap.perception.sources.recorded import RecordedCamera, RecordingWriter
 from unsnap.perception.synthetic_hand import photo_depth, zoom_out
 from unsnap.teleop.camera_operator import CameraOperator, default_T_world_cam
@@ -93,36 +96,27 @@ def _view(t: float) -> OperatorView:
 def test_recorded_hand_gives_world_targets_and_no_hand_gives_none(recording, tmp_path):
     calib = tmp_path / "camera.yaml"
     save_calibration(calib, CameraCalibration(T_world_cam=T_WORLD_CAM))
-    op = CameraOperator(RecordedCamera(recording, realtime=True), calibration=calib)
+    # Staleness is tested with an injected clock below; here any pose counts as fresh, so
+    # a loaded machine that tracks slowly changes nothing (act()'s speed: benchmarks/).
+    op = CameraOperator(RecordedCamera(recording, realtime=True), calibration=calib, max_age_s=10.0)
     np.testing.assert_allclose(op.T_world_cam, T_WORLD_CAM, atol=1e-9)
     with pytest.raises(NotConnectedError):
         op.act(_view(0.0))
     samples = []  # (snapshot before, command, snapshot after)
-    latency = []
     with op:
         assert op.wait_first_frame(20.0)
         t0 = time.monotonic()
-        while not op.ended and time.monotonic() - t0 < 30.0:
+        while not op.ended and time.monotonic() - t0 < 60.0:
             before = op.snapshot
-            a = time.perf_counter()
             cmd = op.act(_view(time.monotonic() - t0))
-            latency.append(time.perf_counter() - a)
             samples.append((before, cmd, op.snapshot))
-            time.sleep(0.003)
+            op.wait_until(lambda b=before: op.snapshot is not b, 0.1)  # each new frame
         assert op.ended and op.error is None
         assert op.act(_view(99.0)).T_world_target is None  # the stream is over: hold
     assert op.frames == HAND_FRAMES + EMPTY_FRAMES
 
-    lat_us = np.array(latency) * 1e6
-    print(
-        f"act(): median {np.median(lat_us):.1f} us, p99 {np.percentile(lat_us, 99):.1f} us, "
-        f"max {lat_us.max():.0f} us over {len(lat_us)} calls; tracking "
-        f"{np.median(op.process_seconds) * 1e3:.1f} ms per frame (median)"
-    )
-    assert np.median(lat_us) < 200.0  # never waits for the camera or the tracker
-
     valid = [(s0, c) for s0, c, s1 in samples if c.valid and s0 is s1]
-    assert len(valid) > 20
+    assert len(valid) > HAND_FRAMES // 2
     # Each target is the tracker's hand pose mapped by the calibration (one track: no
     # re-anchoring), and its wrist lies where the synthetic depth puts it, in the world.
     for snap, cmd in valid:
@@ -163,12 +157,16 @@ def test_constructor_checks_its_inputs(tmp_path):
 # ---------------------------------------------------------------------- scripted pipeline
 
 
+_TIMEOUT = "timeout"
+
+
 class _ListCamera(CameraSource):
-    """Frames pushed by the test (None ends the stream); `read` blocks like a live camera."""
+    """Frames pushed by the test (None ends the stream, `_TIMEOUT` makes that read time out
+    like a live camera's); `read` blocks like a live camera."""
 
     def __init__(self) -> None:
         super().__init__()
-        self.q: queue.Queue[CameraFrame | None] = queue.Queue()
+        self.q: queue.Queue[CameraFrame | str | None] = queue.Queue()
         self.stopped = False
 
     @property
@@ -179,7 +177,11 @@ class _ListCamera(CameraSource):
         pass
 
     def _read(self) -> CameraFrame | None:
-        return self.q.get(timeout=10.0)
+        item = self.q.get(timeout=10.0)
+        if item == _TIMEOUT:
+            raise FrameTimeoutError("no frame set in 1 s")
+        assert not isinstance(item, str)
+        return item
 
     def _stop(self) -> None:
         self.stopped = True
@@ -194,14 +196,14 @@ class _ListCamera(CameraSource):
 
 class _StubTracker:
     """Answers each frame with the next scripted (position in the camera, track id) or no
-    pose."""
+    pose; with no script (None), no pose for every frame."""
 
-    def __init__(self, script: list[tuple[tuple[float, float, float], int] | None]) -> None:
-        self.script = list(script)
+    def __init__(self, script: list[tuple[tuple[float, float, float], int] | None] | None) -> None:
+        self.script = None if script is None else list(script)
         self.closed = False
 
     def process(self, frame: CameraFrame) -> TrackResult:
-        step = self.script.pop(0)
+        step = None if self.script is None else self.script.pop(0)
         if step is None:
             return TrackResult(frame.timestamp_s, None, "no_hand")
         p, track = step
@@ -236,10 +238,13 @@ class _Clock:
 def _step(op: CameraOperator, cam: _ListCamera, t: float) -> None:
     n = op.frames
     cam.push(t)
-    deadline = time.monotonic() + 5.0
-    while op.frames == n and time.monotonic() < deadline:
-        time.sleep(0.001)
-    assert op.frames == n + 1
+    assert op.wait_until(lambda: op.frames == n + 1, 10.0)
+
+
+def _time_out(op: CameraOperator, cam: _ListCamera) -> None:
+    n = op.timeouts
+    cam.q.put(_TIMEOUT)
+    assert op.wait_until(lambda: op.timeouts == n + 1, 10.0)
 
 
 def test_a_new_track_reanchors_a_stale_pose_holds_and_close_releases_everything():
@@ -275,10 +280,8 @@ def test_a_new_track_reanchors_a_stale_pose_holds_and_close_releases_everything(
         _step(op, cam, 0.133)
         np.testing.assert_allclose(op.act(_view(5.5)).T_world_target[:3, 3], [0.03, 0, 0.5])
         cam.q.put(None)
-        deadline = time.monotonic() + 5.0
-        while not op.ended and time.monotonic() < deadline:
-            time.sleep(0.001)
-        assert op.ended and op.error is None
+        assert op.wait_until(lambda: op.ended, 10.0)
+        assert op.error is None
         assert op.act(_view(5.6)).T_world_target is None  # fresh, but the stream is over
     assert cam.stopped and tracker.closed
 
@@ -289,11 +292,50 @@ def test_a_failing_camera_ends_the_stream_with_its_error():
     op = CameraOperator(cam, T_world_cam=np.eye(4), tracker=tracker)
     with op:
         cam.push(0.0)
-        deadline = time.monotonic() + 5.0
-        while not op.ended and time.monotonic() < deadline:
-            time.sleep(0.001)
-        assert op.ended and isinstance(op.error, IndexError)
+        assert op.wait_until(lambda: op.ended, 10.0)
+        assert isinstance(op.error, IndexError)
         assert op.act(_view(1.0)).T_world_target is None
+
+
+def test_a_slow_frame_holds_the_arm_and_only_timeouts_in_a_row_end_the_stream():
+    cam = _ListCamera()
+    tracker = _StubTracker([((0.0, 0.0, 0.5), 1), ((0.01, 0.0, 0.5), 1), ((0.02, 0.0, 0.5), 1)])
+    op = CameraOperator(cam, T_world_cam=np.eye(4), tracker=tracker, max_timeouts=3)
+    with op:
+        _step(op, cam, 0.0)
+        assert op.act(_view(1.0)).valid
+        _time_out(op, cam)  # one slow frame: the hand counts as stale, the arm holds...
+        assert op.stalled and not op.ended
+        assert op.act(_view(1.1)).T_world_target is None
+        _step(op, cam, 0.1)  # ...and the next frame drives it again
+        assert not op.stalled
+        np.testing.assert_allclose(op.act(_view(1.2)).T_world_target[:3, 3], [0.01, 0, 0.5])
+        _time_out(op, cam)
+        _time_out(op, cam)
+        _step(op, cam, 0.2)  # two in a row, then a frame: still alive
+        assert op.act(_view(1.3)).valid and not op.ended
+        for _ in range(3):
+            cam.q.put(_TIMEOUT)
+        assert op.wait_until(lambda: op.ended, 10.0)
+        assert isinstance(op.error, HardwareError)
+        assert "no frame in 3 reads in a row (6 timeouts in all)" in str(op.error)
+        assert op.act(_view(1.4)).T_world_target is None
+    assert op.timeouts == 6 and cam.stopped
+
+
+def test_a_realsense_whose_first_frame_takes_seconds_and_one_frame_is_late(monkeypatch):
+    # The first frame set after start takes 3 s (within the SDK's 5 s), a later one 1.5 s
+    # (one 1 s read times out): the reader goes on through both.
+    rs = fake_rs.make(arrival_ms=(3000.0, 33.0, 1500.0))
+    monkeypatch.setitem(sys.modules, "pyrealsense2", rs)
+    tracker = _StubTracker(None)
+    op = CameraOperator(
+        RealSenseCamera(width=64, height=48), T_world_cam=np.eye(4), tracker=tracker
+    )
+    with op:
+        assert op.wait_until(lambda: op.frames >= 3, 10.0)
+        assert op.timeouts == 1 and op.error is None and not op.ended
+    assert rs.waits[:4] == [5000, 1000, 1000, 1000] and rs.stops == 1
 
 
 # ---------------------------------------------------------------------- with the session
@@ -304,7 +346,13 @@ def test_the_camera_drives_the_gripper_and_the_arm_holds_without_a_hand(recordin
     from unsnap.teleop.build import build_session
     from unsnap.viz.viewer import Viewer
 
-    op = CameraOperator(RecordedCamera(recording, realtime=True))  # the default T_world_cam
+    # The recording plays, and the pose's age is measured, in session time: a loaded machine
+    # that runs the session slower than real time still sees the hand move at its pace.
+    def session_time() -> float:
+        return session.t
+
+    camera = RecordedCamera(recording, realtime=True, clock=session_time)
+    op = CameraOperator(camera, clock=session_time)  # the default T_world_cam
     session = build_session(seed=1, operator=op)
     bridge = camera_session_viewer(session, Viewer(session.cell.model, headless=True), op)
     trace = []  # (session t, hand valid, left TCP position)

@@ -12,6 +12,7 @@ emits continues from where the last track left it, and the robot never jumps.
 
 from __future__ import annotations
 
+import logging
 import math
 import threading
 import time
@@ -24,17 +25,23 @@ from types import TracebackType
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
-from unsnap.errors import ConfigError, NotConnectedError, check_range
+from unsnap.errors import ConfigError, HardwareError, NotConnectedError, check_range
 from unsnap.geometry.se3 import F64, make_transform
-from unsnap.perception.camera import CameraSource
+from unsnap.perception.camera import CameraSource, FrameTimeoutError
 from unsnap.perception.config import HandTrackerConfig
 from unsnap.perception.hand_tracker import HandTracker, Status, TrackResult
 from unsnap.teleop.mapping import Clutch
 from unsnap.teleop.view import HandCommand, OperatorView
 
+log = logging.getLogger(__name__)
+
 DEFAULT_MAX_AGE_S = 0.15
 """A hand pose older than this (wall clock, from reading its frame) gives no target [s];
 the same limit as the arm controller's stale-target watchdog."""
+
+DEFAULT_MAX_TIMEOUTS = 3
+"""Camera reads in a row that may time out before the stream counts as failed (with the
+devices' 1 s read timeout, about 3 s without a frame; 15 s before the first one)."""
 
 
 def default_T_world_cam() -> F64:
@@ -89,6 +96,8 @@ class CameraOperator:
             this operator.
         tracker_config: settings of the default tracker.
         max_age_s: a pose older than this gives no target [s] (0 < max_age_s <= 10).
+        max_timeouts: camera reads in a row that may time out before the stream ends
+            (1 <= max_timeouts <= 100).
         clock: wall clock [s] (monotonic); the age of a pose is measured on it.
 
     Use as a context manager, or call `start()` and `close()`. `act()` is cheap (a few
@@ -104,6 +113,7 @@ class CameraOperator:
         tracker: HandTracker | None = None,
         tracker_config: HandTrackerConfig | None = None,
         max_age_s: float = DEFAULT_MAX_AGE_S,
+        max_timeouts: int = DEFAULT_MAX_TIMEOUTS,
         clock: Callable[[], float] = time.monotonic,
     ) -> None:
         if T_world_cam is not None and calibration is not None:
@@ -122,6 +132,10 @@ class CameraOperator:
         self.max_age_s = check_range(
             max_age_s, field="max_age_s", low=0.0, low_inclusive=False, high=10.0, unit="s"
         )
+        if isinstance(max_timeouts, bool) or not isinstance(max_timeouts, int):
+            raise ConfigError(f"expected an integer, got {max_timeouts!r}", field="max_timeouts")
+        check_range(max_timeouts, field="max_timeouts", low=1, high=100)
+        self.max_timeouts = max_timeouts
         self.camera = camera
         self._tracker = tracker
         self._tracker_config = tracker_config
@@ -132,6 +146,9 @@ class CameraOperator:
         self._ended = threading.Event()
         self.error: BaseException | None = None
         self.frames = 0
+        self.timeouts = 0  # camera reads that timed out, in all
+        self._stalled = False  # the last camera read timed out: the newest pose is stale
+        self._progress = threading.Condition()  # notified on each frame, timeout and the end
         self.process_seconds: deque[float] = deque(maxlen=1000)  # [s] per frame, tracking only
         # Re-anchoring state; touched only by act() (the control thread).
         self._anchor = Clutch()
@@ -170,7 +187,9 @@ class CameraOperator:
             thread.join(0.5)  # stopping the camera may have released a blocked read
         if self._tracker is not None and not (thread is not None and thread.is_alive()):
             self._tracker.close()
-        self._ended.set()
+        with self._progress:
+            self._ended.set()
+            self._progress.notify_all()
 
     def __enter__(self) -> CameraOperator:
         self.start()
@@ -192,10 +211,20 @@ class CameraOperator:
 
     def wait_first_frame(self, timeout_s: float) -> bool:
         """Block until a first frame was tracked (or the stream ended); whether one was."""
-        deadline = time.monotonic() + timeout_s
-        while self._latest is None and not self.ended and time.monotonic() < deadline:
-            time.sleep(0.005)
+        self.wait_until(lambda: self._latest is not None, timeout_s)
         return self._latest is not None
+
+    def wait_until(self, done: Callable[[], bool], timeout_s: float) -> bool:
+        """Block until `done()` holds (checked after each frame and each camera timeout) or the
+        stream ended, at most `timeout_s` [s]; whether `done()` holds."""
+        with self._progress:
+            self._progress.wait_for(lambda: done() or self.ended, timeout_s)
+        return done()
+
+    @property
+    def stalled(self) -> bool:
+        """True while the last camera read timed out (the hand counts as stale)."""
+        return self._stalled
 
     @property
     def snapshot(self) -> CameraSnapshot | None:
@@ -206,9 +235,16 @@ class CameraOperator:
 
     def _run(self, tracker: HandTracker) -> None:
         seq = 0
+        in_a_row = 0
         try:
             while not self._stop.is_set():
-                frame = self.camera.read()
+                try:
+                    frame = self.camera.read()
+                except FrameTimeoutError as e:
+                    in_a_row += 1
+                    self._timed_out(e, in_a_row)
+                    continue
+                in_a_row = 0
                 t_read = self.clock()
                 if frame is None:
                     break
@@ -216,14 +252,33 @@ class CameraOperator:
                 result = tracker.process(frame)
                 self.process_seconds.append(time.perf_counter() - t0)
                 seq += 1
-                self._latest = self._snapshot(result, frame.color, t_read, seq)
-                self.frames = seq
+                with self._progress:
+                    self._latest = self._snapshot(result, frame.color, t_read, seq)
+                    self._stalled = False
+                    self.frames = seq
+                    self._progress.notify_all()
         except Exception as e:
-            # A live camera timed out or disconnected (HardwareError), or a bug: never die
-            # silently; the control loop sees `ended` and this error.
+            # A live camera disconnected or timed out too often (HardwareError), or a bug:
+            # never die silently; the control loop sees `ended` and this error.
             self.error = e
         finally:
-            self._ended.set()
+            with self._progress:
+                self._ended.set()
+                self._progress.notify_all()
+
+    def _timed_out(self, e: FrameTimeoutError, in_a_row: int) -> None:
+        with self._progress:
+            self.timeouts += 1
+            self._stalled = True
+            self._progress.notify_all()
+        log.warning(
+            "camera read timed out (%d in a row, %d in all): %s", in_a_row, self.timeouts, e
+        )
+        if in_a_row >= self.max_timeouts:
+            raise HardwareError(
+                f"the camera delivered no frame in {in_a_row} reads in a row "
+                f"({self.timeouts} timeouts in all); the last: {e}"
+            ) from e
 
     def _snapshot(
         self, result: TrackResult, color: NDArray[np.uint8], t_read: float, seq: int
@@ -257,13 +312,13 @@ class CameraOperator:
 
         Its timestamp is `view.t` minus the pose's age (wall seconds since its frame was
         read), so the session's stale-target watchdog sees the real latency. No target
-        when there is no pose, the pose is older than `max_age_s`, or the stream ended;
-        the grip then keeps its last value.
+        when there is no pose, the pose is older than `max_age_s`, the last camera read
+        timed out, or the stream ended; the grip then keeps its last value.
         """
         if self._thread is None:
             raise NotConnectedError("CameraOperator.act() called before start()")
         snap = self._latest
-        if snap is None or snap.T_world_hand is None or self._ended.is_set():
+        if snap is None or snap.T_world_hand is None or self._stalled or self._ended.is_set():
             return HandCommand(view.t, None, self._grip)
         age = self.clock() - snap.t_read_s
         if not (math.isfinite(age) and age <= self.max_age_s):

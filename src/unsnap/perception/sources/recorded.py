@@ -23,6 +23,7 @@ from __future__ import annotations
 import csv
 import math
 import time
+from collections.abc import Callable
 from pathlib import Path
 from typing import Any
 
@@ -164,13 +165,23 @@ class RecordedCamera(CameraSource):
         loop: start again after the last frame; timestamps keep increasing (each pass is
             shifted by the recording's length plus one median frame period).
         realtime: sleep so frames come out at the recorded pace (for live-like replays).
+        clock: the clock [s] that pace follows (default: the wall clock); give a simulation's
+            clock to replay at the pace of simulated time however fast the machine runs it.
     """
 
-    def __init__(self, path: str | Path, *, loop: bool = False, realtime: bool = False) -> None:
+    def __init__(
+        self,
+        path: str | Path,
+        *,
+        loop: bool = False,
+        realtime: bool = False,
+        clock: Callable[[], float] = time.monotonic,
+    ) -> None:
         super().__init__()
         self.path = Path(path)
         self.loop = loop
         self.realtime = realtime
+        self.clock = clock
         meta_path = self.path / META_FILE
         meta = read_yaml_mapping(meta_path)
         src = str(meta_path)
@@ -202,7 +213,7 @@ class RecordedCamera(CameraSource):
         self._loop_length_s = ts[-1] - ts[0] + max(period, 1e-6)
         self._next = 0
         self._pass = 0
-        self._t0_wall = 0.0
+        self._t0 = 0.0
 
     def _read_index(self) -> list[tuple[float, str, str]]:
         idx = self.path / INDEX_FILE
@@ -252,7 +263,7 @@ class RecordedCamera(CameraSource):
     def _start(self) -> None:
         self._next = 0
         self._pass = 0
-        self._t0_wall = time.monotonic()
+        self._t0 = self.clock()
 
     def _stop(self) -> None:
         pass
@@ -273,9 +284,10 @@ class RecordedCamera(CameraSource):
         self._next += 1
         t_out = t + self._pass * self._loop_length_s
         if self.realtime:
-            wait = (t_out - self._rows[0][0]) - (time.monotonic() - self._t0_wall)
-            if wait > 0:
-                time.sleep(wait)
+            due = self._t0 + (t_out - self._rows[0][0])
+            while (wait := due - self.clock()) > 0:
+                # Another clock may run at any pace: look at it again every 2 ms.
+                time.sleep(wait if self.clock is time.monotonic else min(wait, 0.002))
         color: NDArray[np.uint8] = np.ascontiguousarray(
             cv2.cvtColor(self._load(color_name, cv2.IMREAD_COLOR), cv2.COLOR_BGR2RGB),
             dtype=np.uint8,
