@@ -182,3 +182,12 @@ def test_zero_coefficients_are_a_pinhole_except_for_kannala_brandt():
     np.testing.assert_allclose(fisheye.project([1.0, 0.0, 1.0]), [31.5 + 50 * math.pi / 4, 23.5])
     with pytest.raises(ConfigError, match="cannot model"):
         fisheye.opencv_distortion  # noqa: B018 - the property raises
+
+
+def test_a_nan_pixel_does_not_stop_the_others_converging():
+    K = CameraIntrinsics(**D455)
+    uv = np.array([[np.nan, np.nan], [0.0, 0.0]])
+    P = K.deproject(uv, np.ones(2))
+    assert np.isnan(P[0, :2]).all()
+    np.testing.assert_allclose(P[1], K.deproject(uv[1], 1.0), atol=1e-12)
+    np.testing.assert_allclose(K.project(P[1]), [0.0, 0.0], atol=1e-6)

@@ -62,6 +62,7 @@ coefficients is still an equidistant fisheye; F-theta tends to the pinhole as w 
 
 _ITERATIONS = 20  # rsutil.h iterates 10 times; more costs nothing and converges further
 _NEWTON_STEPS = 8  # rsutil.h takes at most 4 Newton steps for Kannala-Brandt
+_CONVERGED = 1e-10  # [normalised units]: 1e-7 px at a focal length of 1000 px
 _EPS = 1e-12  # rsutil.h clamps r to FLT_EPSILON the same way, to avoid 0 / 0
 
 
@@ -102,7 +103,9 @@ def undistort(model: str, coeffs: tuple[float, ...], xy_d: F64) -> F64:
             r2: F64 = np.einsum("ij,ij->i", xy, xy)
             radial = _radial(coeffs, r2)[:, None]
             at = xy * radial if scaled_tangential else xy
-            xy = (xy_d - _with_tangential(np.zeros_like(xy), at, r2, coeffs)) / radial
+            prev, xy = xy, (xy_d - _with_tangential(np.zeros_like(xy), at, r2, coeffs)) / radial
+            if not (np.abs(xy - prev) > _CONVERGED).any():  # NaN rows (no pixel) never hold it
+                break
         return xy
     rd = np.maximum(np.hypot(xy_d[:, 0], xy_d[:, 1]), _EPS)
     if model == "ftheta":
