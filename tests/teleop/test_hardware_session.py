@@ -40,7 +40,6 @@ def _cell(hande_ports: dict[str, int], sample_times: dict[str, float] | None = N
                 "host": "127.0.0.1",
                 "port": 30200 if name == "left" else 30201,
                 "sample_time": st.get(name, SAMPLE_TIME),
-                "runner": "thread",  # the fake source lives in this process
                 "stale_timeout": 1.0,  # two cores shared with the test: no stale-state trips
             },
             "hande": {"transport": "tcp", "host": "127.0.0.1", "port": hande_ports[name]},
@@ -69,7 +68,9 @@ def _fake_arms(cell: CellFile) -> tuple[dict[str, IiwaFRI], dict[str, FakeFRISou
             phases=default_phases(commanding=120.0), sample_time=a.iiwa.sample_time, realtime=True
         )
         sources[n] = FakeFRISource(script)
-        arms[n] = IiwaFRI(a.iiwa, name=n, source=sources[n], R_world_base=a.base.rotation())
+        # the fake lives in this process: the thread runner (a cell file cannot choose it)
+        cfg = a.iiwa.model_copy(update={"runner": "thread"})
+        arms[n] = IiwaFRI(cfg, name=n, source=sources[n], R_world_base=a.base.rotation())
     return arms, sources
 
 

@@ -36,6 +36,7 @@ arms:
       host: 192.170.10.2              # the robot controller (KONI port)
       port: 30200                     # FRI UDP port of this client
       sample_time: 0.005              # [s] FRI send period set in the Sunrise app
+      receive_timeout: 1.0            # [s] a robot silent this long ends the session
     hande:
       transport: serial               # RS-485 adapter
       serial_device: /dev/ttyUSB0
@@ -118,6 +119,16 @@ class ArmCell(BaseModel):
     base: BasePose = BasePose()
     iiwa: FRIConfig | None = None
     hande: HandEConfig | None = None
+
+    @field_validator("iiwa")
+    @classmethod
+    def _process_runner(cls, v: FRIConfig | None) -> FRIConfig | None:
+        if v is not None and v.runner != "process":
+            raise ValueError(
+                f"runner {v.runner!r} is for tests with a fake FRI client; a cell file runs "
+                "the FRI loop in its own process (leave runner out, or write 'process')"
+            )
+        return v
 
 
 class CellFile(BaseModel):

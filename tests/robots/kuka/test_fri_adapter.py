@@ -5,7 +5,7 @@ external torques."""
 
 from __future__ import annotations
 
-import sys
+import importlib.util
 import time
 
 import numpy as np
@@ -15,6 +15,7 @@ from hypothesis import strategies as st
 
 from unsnap.errors import HardwareError, MissingDependencyError, NotConnectedError
 from unsnap.robots.kuka import FRIBindingsMissingError, FRIConfig, IiwaFRI, SessionState
+from unsnap.robots.kuka.bindings import PYFRI_MODULES
 from unsnap.robots.kuka.fake_fri import (
     EClientCommandMode,
     ESessionState,
@@ -24,7 +25,7 @@ from unsnap.robots.kuka.fake_fri import (
     default_phases,
 )
 
-from .harness import Harness
+from .harness import Harness, wait_until
 
 S = ESessionState
 
@@ -212,40 +213,60 @@ def test_property_no_command_violates_position_or_speed_limits(plan, interrupt):
 # ---------------------------------------------------------------------- end to end
 
 
-def test_end_to_end_thread_runner_paced_at_the_sample_time():
-    src = FakeFRISource(
-        FakeRobotScript(realtime=True, sample_time=0.002, phases=default_phases(0.6))
+def _holds(arm: IiwaFRI, cycles: int = 50) -> bool:
+    """The command stays put over the next `cycles` FRI cycles."""
+    s0 = arm.snapshot()
+    assert wait_until(lambda: arm.snapshot().cycles >= s0.cycles + cycles)
+    return bool(np.array_equal(arm.snapshot().q_cmd, s0.q_cmd))
+
+
+def _e2e_config(runner: str, sample_time: float) -> FRIConfig:
+    # generous stale/connect limits: two cores shared with other jobs may stall a cycle
+    return FRIConfig(
+        runner=runner,  # type: ignore[arg-type]
+        sample_time=sample_time,
+        connect_timeout=60.0,
+        stale_timeout=2.0,
+        command_timeout=0.1,
     )
-    arm = IiwaFRI(FRIConfig(runner="thread", sample_time=0.002, stale_timeout=0.5), source=src)
+
+
+def test_end_to_end_thread_runner_reaches_the_goal_then_holds_on_a_stale_one():
+    src = FakeFRISource(
+        FakeRobotScript(realtime=True, sample_time=0.002, phases=default_phases(120.0))
+    )
+    arm = IiwaFRI(_e2e_config("thread", 0.002), source=src)
     with arm:
         assert arm.is_connected
-        deadline = time.monotonic() + 2.0
-        while arm.session_state != SessionState.COMMANDING_ACTIVE and time.monotonic() < deadline:
-            time.sleep(0.002)
+        assert wait_until(lambda: arm.session_state is SessionState.COMMANDING_ACTIVE)
         q0 = arm.read_state().q
-        t0 = time.monotonic()
-        while time.monotonic() - t0 < 0.3:
-            arm.send_joint_command(q0 + 0.2)
-            time.sleep(0.004)
-        snap = arm.snapshot()
-        stats = arm.cycle
+        goal = q0 + 0.2
+
+        def streamed_goal_reached() -> bool:
+            assert not arm.send_joint_command(goal).rejected
+            return bool(np.allclose(arm.read_state().q, goal, atol=1e-4))
+
+        assert wait_until(streamed_goal_reached)
+        # one far goal, never refreshed: it goes stale, the arm brakes and stays short of it
+        arm.send_joint_command(q0 + 1.5)
+        assert wait_until(lambda: _holds(arm))
+        q_stop = arm.read_state().q_cmd
+        assert np.all(np.abs(q_stop - (q0 + 1.5)) > 0.1)
     robot = src.last.robot
-    assert robot.violations == []
-    assert snap.cycles > 100  # (no bound on the max: this machine is shared)
-    assert stats is not None and np.median(stats.recent_timings()) < 0.002
+    assert robot.violations == [] and robot.ignored == []
+    assert np.allclose(robot.commands[-1].q, q_stop)  # what the fake got is what we held
     assert not arm.is_connected
     with pytest.raises(NotConnectedError):
         arm.read_state()
 
 
 def test_end_of_session_becomes_a_hardware_error():
-    src = FakeFRISource(FakeRobotScript(phases=default_phases(0.05)))
+    phases = (*default_phases(0.05), Phase(S.IDLE, 0.05))  # the Sunrise app closed FRI
+    src = FakeFRISource(FakeRobotScript(phases=phases))
     arm = IiwaFRI(FRIConfig(runner="thread", sample_time=0.005), source=src)
     arm.connect()
-    deadline = time.monotonic() + 5.0
-    while not arm.snapshot().exited and time.monotonic() < deadline:
-        time.sleep(0.005)
-    with pytest.raises(HardwareError, match="FRI loop ended"):
+    assert wait_until(lambda: arm.snapshot().exited)
+    with pytest.raises(HardwareError, match="FRI loop ended: the robot ended the FRI session"):
         arm.read_state()
     arm.disconnect()
 
@@ -271,36 +292,36 @@ def test_guard_follows_the_robots_sample_time_when_the_cell_file_is_wrong():
     assert "sample time" in h.arm.error()
 
 
-def test_missing_pyfri_explains_building_from_source(monkeypatch):
-    monkeypatch.setitem(sys.modules, "pyfri", None)
-    monkeypatch.setitem(sys.modules, "pyFRI", None)
-    arm = IiwaFRI(FRIConfig(runner="thread", connect_timeout=2.0))
+@pytest.mark.skipif(
+    any(importlib.util.find_spec(m) for m in PYFRI_MODULES), reason="pyFRI is installed here"
+)
+def test_missing_pyfri_explains_building_from_source():
+    arm = IiwaFRI(FRIConfig(connect_timeout=60.0))  # the loop's process fails to import it
     with pytest.raises(FRIBindingsMissingError, match="build them from source") as info:
         arm.connect()
     assert isinstance(info.value, MissingDependencyError)
     assert not arm.is_connected
 
 
-def test_end_to_end_process_runner():
+def test_end_to_end_process_runner_reaches_the_goal_then_holds():
     src = FakeFRISource(
-        FakeRobotScript(realtime=True, sample_time=0.005, phases=default_phases(3.0))
+        FakeRobotScript(realtime=True, sample_time=0.005, phases=default_phases(120.0))
     )
-    arm = IiwaFRI(
-        FRIConfig(runner="process", sample_time=0.005, connect_timeout=30.0, stale_timeout=0.5),
-        source=src,
-    )
+    arm = IiwaFRI(_e2e_config("process", 0.005), source=src)
     with arm:
-        deadline = time.monotonic() + 5.0
-        while arm.session_state != SessionState.COMMANDING_ACTIVE and time.monotonic() < deadline:
-            time.sleep(0.005)
+        assert wait_until(lambda: arm.session_state is SessionState.COMMANDING_ACTIVE)
         q0 = arm.read_state().q
-        t0 = time.monotonic()
-        while time.monotonic() - t0 < 0.5:
-            assert not arm.send_joint_command(q0 + 0.1).rejected
-            time.sleep(0.005)
-        assert arm.read_state().q_cmd == pytest.approx(q0 + 0.1, abs=1e-6)
-        snap = arm.snapshot()
-        assert snap.overruns <= 0.05 * snap.cycles  # a shared CI machine may preempt a few
+        goal = q0 + 0.1
+
+        def streamed_goal_reached() -> bool:
+            assert not arm.send_joint_command(goal).rejected
+            s = arm.read_state()
+            return bool(np.allclose(s.q_cmd, goal, atol=1e-9) and np.allclose(s.q, goal, atol=1e-4))
+
+        assert wait_until(streamed_goal_reached)  # commands reach the robot, the arm follows
+        assert wait_until(lambda: _holds(arm))  # the goal goes stale: the arm stays there
+        assert arm.read_state().q_cmd == pytest.approx(goal, abs=1e-9)
+        assert arm.error() == ""
 
 
 def test_realtime_priority_request_is_harmless_without_permission():

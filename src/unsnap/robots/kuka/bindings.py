@@ -46,13 +46,19 @@ class FRIBindingsMissingError(MissingDependencyError):
 
 
 class FRISource(Protocol):
-    """Where the FRI loop gets its bindings from (picklable, for the process runner)."""
+    """Where the FRI loop gets its bindings from (picklable, for the process runner).
+    for_tests: a test double, which the thread runner accepts (the real bindings hold the GIL
+    while they wait for a packet)."""
+
+    for_tests: bool
 
     def load(self) -> Any: ...
 
 
 class PyFRISource:
     """The real pyFRI bindings."""
+
+    for_tests = False
 
     def load(self) -> Any:
         return import_pyfri()
@@ -89,6 +95,34 @@ def make_client(fri: Any, cycle: FRICycle) -> Any:
     return _Client()
 
 
+def make_application(fri: Any, client: Any, config: FRIConfig) -> tuple[Any, Any]:
+    """(app, connection): `fri.ClientApplication` on a UDP connection that gives up after
+    `config.receive_timeout`. Bindings that expose `UdpConnection(receiveTimeout [ms])` get
+    `ClientApplication(connection, client)`, the SDK's constructor; pyFRI builds whose
+    `ClientApplication(client)` makes its own connection (SDK default: wait forever) are used
+    as they are, with a warning: then only the process runner's front end (`connect_timeout`,
+    `stale_timeout`, terminating the child) ends a wait on a silent robot. Keep `connection`
+    referenced while `app` lives."""
+    udp = getattr(fri, "UdpConnection", None)
+    if udp is None:
+        log.warning(
+            "these FRI bindings take no UDP receive timeout (no UdpConnection): a silent "
+            "robot blocks the FRI loop until the front end gives up"
+        )
+        return fri.ClientApplication(client), None
+    connection = udp(config.receive_timeout_ms())
+    return fri.ClientApplication(connection, client), connection
+
+
+def silence_message(config: FRIConfig) -> str:
+    """What a failed `step()` means, for the error record."""
+    return (
+        f"no FRI packet within the receive timeout ({config.receive_timeout:g} s), or the "
+        "FRI connection failed (step() returned False): is the Sunrise application's FRI "
+        f"session running, and is {config.host or 'the robot'} the controller's KONI address?"
+    )
+
+
 def _raise_priority(priority: int) -> None:
     """SCHED_FIFO for the calling thread (Linux); a warning where that is not allowed."""
     import os
@@ -122,14 +156,15 @@ def run_fri_loop(
         if cycle_out is not None:
             cycle_out.append(cycle)
         client = make_client(fri, cycle)
-        app = fri.ClientApplication(client)
+        app, _connection = make_application(fri, client, config)
         if not app.connect(config.port, config.host):
-            exchange.set_error(f"FRI connect to {config.host}:{config.port} failed")
+            exchange.set_error(f"FRI could not open UDP port {config.port} for {config.host}")
             return
         seen_session = False
         while not exchange.stop_requested:
             if not app.step():
-                exchange.set_error("the FRI connection closed (step() returned False)")
+                if not exchange.stop_requested:
+                    exchange.set_error(silence_message(config))
                 break
             state = SessionState.of(client.robotState().getSessionState())
             if state != SessionState.IDLE:

@@ -5,12 +5,13 @@ from __future__ import annotations
 
 from typing import Literal
 
-from pydantic import BaseModel, ConfigDict, Field, field_validator
+from pydantic import BaseModel, ConfigDict, Field, field_validator, model_validator
 
 from unsnap.robots.hande_geometry import HANDE
 
 FRI_SAMPLE_TIMES = (0.001, 0.002, 0.005, 0.01)  # [s] the send periods FRI offers
 DEFAULT_FRI_PORT = 30200
+RECEIVE_TIMEOUT_PERIODS = 5  # receive_timeout spans at least this many sample times
 
 
 class WrenchEstimateConfig(BaseModel):
@@ -47,10 +48,16 @@ class FRIConfig(BaseModel):
 
     host: the robot controller's (KONI) address; port: the UDP port of the FRI client
     (30200..30209). sample_time [s]: the FRI send period set in the Sunrise app (1, 2, 5 or
-    10 ms). runner: "process" runs the FRI loop in its own process (the Python bindings hold
-    the GIL while they wait for a packet, which would starve a thread-based control loop);
-    "thread" is for fakes and tests. connect_timeout [s]: wait for the first packet.
-    stale_timeout [s]: a state older than this is an error. command_timeout [s]: a goal
+    10 ms). runner: "process" runs the FRI loop in its own process (pyFRI's `step()` holds
+    the GIL while it waits for a packet, which would starve a thread-based control loop);
+    "thread" runs it in a thread and is for test doubles only: `IiwaFRI.connect()` refuses it
+    with the real bindings and a cell file cannot choose it. receive_timeout [s]: the
+    longest wait for one FRI packet, the first included (the UDP receive timeout of the
+    bindings' `UdpConnection`): a silent robot ends the FRI loop with an error naming its
+    address instead of blocking forever; start the Sunrise app's FRI session first.
+    connect_timeout [s]: wait for the FRI loop's first state (the process runner's start
+    included) and, in a teleop session, for COMMANDING_ACTIVE. stale_timeout [s]: a state
+    older than this is an error. command_timeout [s]: a goal
     older than this is dropped and the arm brakes to a stop. position_margin [rad]: the
     command guard stays this far inside the joint limits; velocity_scale: fraction of the
     rated joint speeds it allows; max_acceleration [rad/s^2]. realtime_priority: SCHED_FIFO
@@ -64,6 +71,7 @@ class FRIConfig(BaseModel):
     port: int = Field(default=DEFAULT_FRI_PORT, ge=1, le=65535)
     sample_time: float = 0.005
     runner: Literal["process", "thread"] = "process"
+    receive_timeout: float = Field(default=1.0, gt=0.0, le=60.0)
     connect_timeout: float = Field(default=10.0, gt=0.0, le=120.0)
     stale_timeout: float = Field(default=0.1, gt=0.0, le=5.0)
     command_timeout: float = Field(default=0.2, gt=0.0, le=5.0)
@@ -83,3 +91,23 @@ class FRIConfig(BaseModel):
             f"sample_time {v:g} s is not an FRI send period; use one of "
             f"{', '.join(f'{s:g}' for s in FRI_SAMPLE_TIMES)} s"
         )
+
+    @model_validator(mode="after")
+    def _timeout_spans_periods(self) -> FRIConfig:
+        if self.receive_timeout < RECEIVE_TIMEOUT_PERIODS * self.sample_time - 1e-12:
+            raise ValueError(
+                f"receive_timeout {self.receive_timeout:g} s is shorter than "
+                f"{RECEIVE_TIMEOUT_PERIODS} FRI periods ({self.sample_time:g} s each): one late "
+                "packet would end the session"
+            )
+        return self
+
+    def receive_timeout_ms(self) -> int:
+        """The receive timeout as `UdpConnection(receiveTimeout)` takes it [ms] (never 0,
+        which would mean waiting forever)."""
+        return max(1, round(self.receive_timeout * 1000.0))
+
+    def robot_address(self) -> str:
+        """The robot's address as messages name it."""
+        where = self.host if self.host is not None else "any controller"
+        return f"{where}:{self.port}"

@@ -3,8 +3,12 @@ the flange wrench, and in COMMANDING_ACTIVE send the guarded next joint position
 
 Session handling. FRI calls `monitor()` in MONITORING_*, `wait_for_command()` in
 COMMANDING_WAIT and `command()` in COMMANDING_ACTIVE. We command only in COMMANDING_ACTIVE
-and only in joint position mode. In COMMANDING_WAIT we echo the interpolator's position (what
-FRI requires) and seed the guard there, so commanding starts without a jump. When the session
+and only in joint position mode. The interpolator's joint position exists only in
+COMMANDING_* with a joint overlay (the SDK throws elsewhere: see `fake_fri`), so monitoring
+never reads it and publishes the measured joints as the held command. In COMMANDING_WAIT we
+echo the interpolator's position (what FRI requires) and seed the guard there, so commanding
+starts without a jump. A Cartesian overlay (FRI 2.x) has no interpolator joint position:
+we send nothing, read nothing from the interpolator and report it. When the session
 leaves COMMANDING_ACTIVE, the controller stops the arm; we discard every goal posted so far,
 so coming back to COMMANDING_ACTIVE never resumes toward an old goal: the arm holds until a
 new goal arrives. A goal older than `command_timeout`, or a hold request, brakes the arm to
@@ -23,7 +27,7 @@ from unsnap.geometry.se3 import F64
 from unsnap.robots.kuka.config import FRIConfig
 from unsnap.robots.kuka.exchange import Exchange
 from unsnap.robots.kuka.guard import GuardLimits, JointCommandGuard
-from unsnap.robots.kuka.session import JOINT_POSITION_MODE, SessionState
+from unsnap.robots.kuka.session import JOINT_OVERLAY, JOINT_POSITION_MODE, SessionState
 from unsnap.robots.kuka.wrench import ExternalWrenchEstimator
 
 log = logging.getLogger(__name__)
@@ -70,6 +74,7 @@ class FRICycle:
         self._dq = np.zeros(7)
         self._stale_logged = False
         self._mismatch_logged = False
+        self._overlay_logged = False
 
     # ------------------------------------------------------------------ callbacks
 
@@ -97,16 +102,17 @@ class FRICycle:
 
     def monitor(self, client: Any) -> None:
         t0 = self._start()
-        state = client.robotState()
-        q, tau, t = self._observe(state)
-        ipo = _vec(state.getIpoJointPosition())
-        self._finish(t0, q, ipo, tau, t, commanding=False)
+        q, tau, t = self._observe(client.robotState())
+        self._finish(t0, q, q, tau, t, commanding=False)
 
     def wait_for_command(self, client: Any) -> None:
         t0 = self._start()
         state = client.robotState()
         q, tau, t = self._observe(state)
-        ipo = _vec(state.getIpoJointPosition())
+        ipo = self._ipo(state)
+        if ipo is None:
+            self._finish(t0, q, q, tau, t, commanding=False)
+            return
         self.guard.reset(ipo)
         client.robotCommand().setJointPosition(ipo)
         self._finish(t0, q, ipo, tau, t, commanding=False)
@@ -115,14 +121,35 @@ class FRICycle:
         t0 = self._start()
         state = client.robotState()
         q, tau, t = self._observe(state)
+        ipo = self._ipo(state)
+        if ipo is None:
+            self._finish(t0, q, q, tau, t, commanding=False)
+            return
         if not self.guard.seeded or not self.mode_ok:
-            self.guard.reset(_vec(state.getIpoJointPosition()))
+            self.guard.reset(ipo)
         target = self._target() if self.mode_ok else None
         q_cmd = self.guard.step(target) if self.mode_ok else self.guard.q.copy()
         client.robotCommand().setJointPosition(q_cmd)
         self._finish(t0, q, q_cmd, tau, t, commanding=self.mode_ok)
 
     # ------------------------------------------------------------------ pieces
+
+    def _ipo(self, state: Any) -> F64 | None:
+        """The interpolator's joint position (7,) [rad] in COMMANDING_*, or None (reported
+        once) when the overlay is not a joint overlay and the SDK has none to give."""
+        overlay = int(state.getOverlayType())
+        if overlay == JOINT_OVERLAY:
+            return _vec(state.getIpoJointPosition())
+        if not self._overlay_logged:
+            msg = (
+                f"the FRI overlay type is {overlay}, not a joint overlay ({JOINT_OVERLAY}): "
+                "start an FRIJointOverlay in joint position mode in the Sunrise app; sending "
+                "no command"
+            )
+            log.error(msg)
+            self.ex.set_error(msg)
+            self._overlay_logged = True
+        return None
 
     def _target(self) -> F64 | None:
         g = self.ex.goal()

@@ -21,7 +21,7 @@ from typing import Any
 import numpy as np
 from numpy.typing import ArrayLike
 
-from unsnap.errors import HardwareError, NotConnectedError
+from unsnap.errors import ConfigError, HardwareError, NotConnectedError
 from unsnap.robots.base import ArmLimits, ArmState, JointCommandResult, Robot
 from unsnap.robots.kuka.bindings import (
     FRIBindingsMissingError,
@@ -84,11 +84,20 @@ class IiwaFRI(Robot):
         return snap.ready and not snap.exited
 
     def connect(self) -> None:
-        """Start the FRI loop and wait (up to `connect_timeout`) for the first robot state.
-        Raises FRIBindingsMissingError when pyFRI is absent, HardwareError when no robot answers."""
+        """Start the FRI loop and wait for the first robot state: HardwareError naming the
+        robot's address when none comes within `receive_timeout` (or the loop is not up
+        within `connect_timeout`), FRIBindingsMissingError when pyFRI is absent, ConfigError
+        for the thread runner with the real bindings."""
         if self._ex is not None:
             return
         c = self.config
+        if c.runner == "thread" and not getattr(self._source, "for_tests", False):
+            raise ConfigError(
+                "the thread runner is for test doubles (FakeFRISource) only: the real pyFRI "
+                "holds the GIL while it waits for a packet and would freeze this process; "
+                'use runner "process"',
+                field="runner",
+            )
         if c.runner == "process":
             import multiprocessing as mp
 
@@ -117,14 +126,17 @@ class IiwaFRI(Robot):
             if snap.ready:
                 break
             if snap.exited or time.monotonic() > deadline:
-                err = ex.error() or f"no FRI packet within {c.connect_timeout:g} s"
+                err = ex.error() or f"no FRI state within {c.connect_timeout:g} s (connect_timeout)"
                 missing = ex.error_code() == ERR_BINDINGS_MISSING
                 self.disconnect()
                 if missing:
                     raise FRIBindingsMissingError()
-                raise HardwareError(f"{self.name}: FRI at {c.host}:{c.port}: {err}")
+                raise HardwareError(f"{self._where()}: {err}")
             time.sleep(0.002)
         log.info("%s: FRI connected, session %s", self.name, SessionState(snap.session).name)
+
+    def _where(self) -> str:
+        return f"{self.name} (FRI at {self.config.robot_address()})"
 
     def attach(self, exchange: Exchange) -> None:
         """Use the exchange of an FRI loop that the caller runs itself (stepping
@@ -137,7 +149,9 @@ class IiwaFRI(Robot):
             return
         ex.request_stop()
         if runner is not None:
-            runner.join(timeout=max(1.0, 20 * self.config.sample_time))
+            # a loop waiting for a packet notices the stop within one receive timeout
+            c = self.config
+            runner.join(timeout=max(1.0, 20 * c.sample_time, c.receive_timeout + 0.5))
             if runner.is_alive():
                 if hasattr(runner, "terminate"):  # a child blocked waiting for a packet
                     runner.terminate()
@@ -169,7 +183,7 @@ class IiwaFRI(Robot):
             raise NotConnectedError(f"{self.name} is not connected; call connect() first")
         s = ex.snapshot()
         if s.exited:
-            raise HardwareError(f"{self.name}: FRI loop ended: {ex.error() or 'unknown'}")
+            raise HardwareError(f"{self._where()}: FRI loop ended: {ex.error() or 'unknown'}")
         age = time.monotonic() - s.wall
         if age > self.config.stale_timeout:
             raise HardwareError(

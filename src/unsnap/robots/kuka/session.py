@@ -34,3 +34,6 @@ class ConnectionQuality(enum.IntEnum):
 # EClientCommandMode: NO_COMMAND_MODE 0, POSITION (FRI 1.x) / JOINT_POSITION (2.x) 1,
 # WRENCH 2, TORQUE 3; we only ever command joint positions.
 JOINT_POSITION_MODE = 1
+# EOverlayType: NO_OVERLAY 0, JOINT 1, CARTESIAN 2 (FRI 2.x); only a joint overlay has
+# interpolator joint positions.
+JOINT_OVERLAY = 1
