@@ -18,7 +18,7 @@ import time
 
 import numpy as np
 
-from unsnap.robots.kuka.bindings import make_client
+from unsnap.robots.kuka.bindings import make_application, make_client
 from unsnap.robots.kuka.config import FRI_SAMPLE_TIMES, FRIConfig
 from unsnap.robots.kuka.cycle import FRICycle
 from unsnap.robots.kuka.exchange import Exchange
@@ -63,7 +63,8 @@ def compute(seconds: float, sample_time: float = 0.001) -> np.ndarray:
         cfg, ex, limits=arm._guard_limits,
         estimator=ExternalWrenchEstimator(cfg.wrench, dt=sample_time),
     )  # fmt: skip
-    app = fri.ClientApplication(make_client(fri, cycle))
+    # the loop's own glue: the receive timeout ends step() once the script runs out
+    app, _connection = make_application(fri, make_client(fri, cycle), cfg)
     app.connect(cfg.port, cfg.host)
     q0 = np.array(script.q0)
     k = 0

@@ -1,17 +1,27 @@
-"""`unsnap teleop --robot iiwa --gripper hande --cell FILE`: what it refuses, and that a
-missing pyFRI surfaces before any camera or device is opened."""
+"""`unsnap teleop --robot iiwa --gripper hande --cell FILE`: what it refuses, that a
+missing pyFRI surfaces before any camera or device is opened, and that a robot that never
+sends an FRI packet ends the command with exit status 2 and its address, not a hang."""
 
 from __future__ import annotations
 
 import importlib.util
+import sys
+import time
 from pathlib import Path
 
+import numpy as np
 import pytest
 import typer
+import yaml
 from typer.testing import CliRunner
 
+from unsnap.perception.frame import CameraFrame
+from unsnap.perception.intrinsics import CameraIntrinsics
+from unsnap.perception.sources.recorded import RecordingWriter
 from unsnap.robots.cell_config import EXAMPLE_CELL_YAML
 from unsnap.robots.kuka.bindings import PYFRI_MODULES
+from unsnap.robots.robotiq.sim_device import SimulatedHandE
+from unsnap.robots.robotiq.sim_model import HandESimModel
 from unsnap.teleop.teleop_cli import EXIT_USAGE, teleop
 
 HW = ["--robot", "iiwa", "--gripper", "hande"]
@@ -80,3 +90,87 @@ def test_help_names_the_cell_option(cli):
     r = CliRunner().invoke(cli, ["teleop", "--help"])
     assert r.exit_code == 0, r.output
     assert "--cell" in r.output and "pyFRI" in r.output
+
+
+# ---------------------------------------------------------------------- a silent robot
+
+# A `pyfri` that is the project's faithful fake with a robot that never sends a packet. It
+# is imported by name, as the real one is, in this process and in the FRI loop's process.
+SILENT_PYFRI = '''"""Stand-in pyFRI for a test: the fake FRI client, and a robot that stays silent."""
+from unsnap.robots.kuka.fake_fri import FakeFRI, FakeRobotScript
+
+_fri = FakeFRI(FakeRobotScript(phases=()))
+LBRClient = _fri.LBRClient
+UdpConnection = _fri.UdpConnection
+ClientApplication = _fri.ClientApplication
+ESessionState = _fri.ESessionState
+EClientCommandMode = _fri.EClientCommandMode
+EConnectionQuality = _fri.EConnectionQuality
+EOverlayType = _fri.EOverlayType
+'''
+RECEIVE_TIMEOUT_S = 0.5
+CONNECT_TIMEOUT_S = 60.0
+
+
+def _silent_cell(tmp_path: Path, hande_ports: dict[str, int]) -> Path:
+    arms = {}
+    for name, x, host, port in (
+        ("left", -0.55, "192.0.2.10", 30200),
+        ("right", 0.55, "192.0.2.11", 30201),
+    ):
+        arms[name] = {
+            "base": {"position": [x, -0.75, 0.0], "rpy_deg": [0.0, 0.0, 90.0]},
+            "iiwa": {
+                "host": host,  # TEST-NET-1: nothing answers there
+                "port": port,
+                "sample_time": 0.005,
+                "receive_timeout": RECEIVE_TIMEOUT_S,
+                "connect_timeout": CONNECT_TIMEOUT_S,
+            },
+            "hande": {"transport": "tcp", "host": "127.0.0.1", "port": hande_ports[name]},
+        }
+    p = tmp_path / "silent-cell.yaml"
+    p.write_text(yaml.safe_dump({"name": "silent", "arms": arms}), encoding="utf-8")
+    return p
+
+
+def _grey_recording(tmp_path: Path, frames: int = 60) -> Path:
+    k = CameraIntrinsics(width=320, height=240, fx=300.0, fy=300.0, cx=159.5, cy=119.5)
+    out = tmp_path / "cam"
+    grey = np.full((k.height, k.width, 3), 128, np.uint8)
+    wall = np.full((k.height, k.width), 1.0, np.float32)
+    with RecordingWriter(out, k) as w:
+        for i in range(frames):
+            w.write(CameraFrame(timestamp_s=i / 30.0, color=grey, depth_m=wall, intrinsics=k))
+    return out
+
+
+@pytest.mark.slow  # MediaPipe loads, the affordances, one FRI process start
+def test_a_silent_robot_exits_2_naming_its_address(cli, tmp_path, monkeypatch):
+    if any(importlib.util.find_spec(m) for m in PYFRI_MODULES):
+        pytest.skip("pyFRI is installed here: the stand-in would shadow it")
+    fake_site = tmp_path / "site"
+    (fake_site / "pyfri").mkdir(parents=True)
+    (fake_site / "pyfri" / "__init__.py").write_text(SILENT_PYFRI, encoding="utf-8")
+    monkeypatch.syspath_prepend(str(fake_site))  # the spawned FRI process inherits sys.path
+    sims = {
+        n: SimulatedHandE(HandESimModel(activation_time=0.03, t0=time.monotonic())).start()
+        for n in ("left", "right")
+    }
+    try:
+        cell = _silent_cell(tmp_path, {n: s.port for n, s in sims.items()})
+        camera = _grey_recording(tmp_path)
+        t0 = time.monotonic()
+        r = CliRunner().invoke(
+            cli, ["teleop", "--camera", str(camera), *HW, "--cell", str(cell), "--headless"]
+        )
+        wall = time.monotonic() - t0
+    finally:
+        for s in sims.values():
+            s.stop()
+        sys.modules.pop("pyfri", None)
+    print(f"exit {r.exit_code} after {wall:.1f} s: {r.output.strip()}")
+    assert r.exit_code == EXIT_USAGE, r.output
+    assert "192.0.2.10:30200" in r.output  # the robot's address
+    assert f"receive timeout ({RECEIVE_TIMEOUT_S:g} s)" in r.output  # what ended the wait
+    assert wall < CONNECT_TIMEOUT_S / 2  # it did not wait out the connect timeout, or hang
