@@ -2,8 +2,9 @@
 mode.
 
 The FRI loop (`bindings.run_fri_loop` with `cycle.FRICycle`) runs at the robot's sample time
-in a child process (default) or a thread; this front end posts joint goals and reads state
-snapshots through an `Exchange`. `send_joint_command` only sets the goal: every cycle the
+in a child process (a thread only for a test double such as `FakeFRISource`); this front end
+posts joint goals and reads state snapshots through an `Exchange`. A robot that sends no
+packet for `receive_timeout` ends the loop; the next call names its address. `send_joint_command` only sets the goal: every cycle the
 command guard moves the robot's setpoint one bounded step toward it.
 
     with IiwaFRI(FRIConfig(host="192.170.10.2", sample_time=0.005)) as arm:
