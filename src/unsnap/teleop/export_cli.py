@@ -81,7 +81,7 @@ def export(
             ),
         )
     except UnsnapError as e:
-        err.print(f"[red]error:[/red] {e}")
+        err.print("[red]error:[/red]", e)  # not in an f-string: rich would eat "[dataset]"
         raise typer.Exit(code=2) from None
     Console().print(
         f"wrote {s.format} dataset {s.out}: {s.episodes} episodes ({s.successes} successful), "
