@@ -1,17 +1,20 @@
-"""Episodes as a LeRobot dataset, through the `lerobot` package (optional extra).
+"""Episodes as a LeRobot dataset: unsnap turns them into a frame plan (`lerobot_writer.py`),
+which LeRobot's own environment writes with `LeRobotDataset` (see docs/lerobot.md).
 
-lerobot is not a dependency of unsnap: `pip install lerobot` pulls a CUDA build of torch of
-several GB. Install it in its own environment, CPU-only torch first so pip keeps it:
-
-    pip install torch torchvision --index-url https://download.pytorch.org/whl/cpu
-    pip install lerobot
-    pip install -e /path/to/unsnap
+LeRobot cannot share unsnap's environment: every lerobot from 0.4 on needs numpy >= 2 (0.4.x
+through rerun-sdk >= 0.24, 0.5+ directly, with Python >= 3.12), unsnap needs numpy < 2
+(MediaPipe 0.10.21). So the dataset is written by the interpreter named in
+`UNSNAP_LEROBOT_PYTHON` (a Python 3.12 environment with `lerobot[dataset]`), in its own
+process, from files. Where `lerobot` imports in this interpreter, it is used here instead.
 
 Features written (float32, one row per recorded sample at the episode's fixed rate):
 - `observation.state` (D,): every non-image `obs/...` series, flattened and concatenated in
   sorted key order; non-finite values (a lost hand's pose) become 0 and a per-series flag
   `observation.missing.<name>` (1,) is 1 where they were;
-- `observation.images.<name>` (H, W, C) uint8 for camera frames;
+- `observation.images.<name>` (H, W, 3) uint8 for camera frames, as LeRobot's image writer
+  takes only 3-channel uint8: a grey frame (H, W, 1) is replicated to 3 equal channels, an
+  RGBA frame (H, W, 4) loses its alpha; the feature's `info` says so
+  (`unsnap.recorded_channels`, `unsnap.conversion`);
 - `action` (A,): the chosen `action/...` series, flattened and concatenated.
 Element names (`right_q.0`, ...) are in the dataset's `info.json`; the task string is the
 episode's `task` metadata or a description of the fix-and-disassemble session.
@@ -19,40 +22,84 @@ episode's `task` metadata or a description of the fix-and-disassemble session.
 
 from __future__ import annotations
 
-import inspect
+import importlib.util
 import math
+import os
+import subprocess
+import tempfile
+from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
 import numpy as np
 
-from unsnap.errors import ConfigError, MissingDependencyError
+from unsnap.errors import ConfigError, MissingDependencyError, UnsnapError
+from unsnap.teleop.export import lerobot_writer
 from unsnap.teleop.export.inputs import Source
 from unsnap.teleop.export.layout import Layout, concat, flat_name, is_image, slots
+from unsnap.teleop.export.lerobot_writer import Plan, PlanEpisode
 
 DEFAULT_TASK = "fix the housing with one arm, then pull the front cover off along the arrows"
+ROBOT_TYPE = "dual_iiwa14_hande"
+PYTHON_ENV = "UNSNAP_LEROBOT_PYTHON"
 INSTALL_HINT = (
-    "It is an optional extra that pulls torch; install it in its own environment, CPU torch "
-    "first: pip install torch torchvision --index-url https://download.pytorch.org/whl/cpu "
-    "&& pip install lerobot"
+    "LeRobot needs numpy >= 2 and unsnap numpy < 2, so give it its own Python 3.12 environment "
+    "(python3.12 -m venv ~/lerobot-env && ~/lerobot-env/bin/pip install 'lerobot[dataset]"
+    ">=0.7.1,<0.8') and name its interpreter in UNSNAP_LEROBOT_PYTHON "
+    "(export UNSNAP_LEROBOT_PYTHON=~/lerobot-env/bin/python); see docs/lerobot.md"
 )
+_CONVERSIONS = {
+    1: "grey (H, W, 1) replicated to 3 equal channels",
+    4: "RGBA (H, W, 4): alpha dropped",
+}
+_PROBE = "import importlib.util, sys; sys.exit(importlib.util.find_spec('lerobot') is None)"
 
 
-def import_lerobot_dataset() -> Any:
-    """`LeRobotDataset` from whichever module path this lerobot version uses."""
-    try:
-        from lerobot.datasets.lerobot_dataset import LeRobotDataset
-    except ImportError:
+class LeRobotWriteError(UnsnapError, RuntimeError):
+    """LeRobot's environment could not write the dataset; the message has its last words."""
+
+
+@dataclass(frozen=True)
+class Backend:
+    """Who writes the dataset: `python` (LeRobot's environment), or this process if None."""
+
+    python: Path | None
+
+
+def require_lerobot() -> Backend:
+    """The interpreter in `UNSNAP_LEROBOT_PYTHON` if set (checked to have lerobot), else this
+    process if lerobot imports here; otherwise `MissingDependencyError` saying how to set up."""
+    named = os.environ.get(PYTHON_ENV)
+    if named:
+        python = Path(named).expanduser()
         try:
-            from lerobot.common.datasets.lerobot_dataset import LeRobotDataset
-        except ImportError:
+            probe = subprocess.run(
+                [str(python), "-I", "-c", _PROBE], capture_output=True, timeout=120
+            )
+        except (OSError, subprocess.TimeoutExpired) as e:
+            raise ConfigError(
+                f"cannot run it as the LeRobot environment's Python: {e}",
+                source=str(python),
+                field=PYTHON_ENV,
+            ) from None
+        if probe.returncode != 0:
             raise MissingDependencyError(
                 "lerobot",
                 "lerobot",
-                "Exporting demonstrations as a LeRobot dataset",
+                f"Exporting a LeRobot dataset with {python}",
                 hint=INSTALL_HINT,
-            ) from None
-    return LeRobotDataset
+            )
+        return Backend(python)
+    if importlib.util.find_spec("lerobot") is not None:
+        return Backend(None)
+    raise MissingDependencyError(
+        "lerobot", "lerobot", "Exporting demonstrations as a LeRobot dataset", hint=INSTALL_HINT
+    )
+
+
+def import_lerobot_dataset() -> Backend:
+    """The old name of `require_lerobot`, which `export/__init__.py` still calls."""
+    return require_lerobot()
 
 
 def fixed_rate(sources: list[Source]) -> int:
@@ -77,6 +124,20 @@ def fixed_rate(sources: list[Source]) -> int:
                 field="t",
             )
     return fps
+
+
+def as_rgb(frames: np.ndarray, *, key: str, source: str) -> np.ndarray:
+    """(n, H, W, 3) uint8 from camera frames (n, H, W, C), C in 1, 3, 4, of values in
+    [0, 255] (the recorder stores floats): grey is replicated, RGBA loses its alpha."""
+    if not np.all(np.isfinite(frames)) or frames.min() < 0 or frames.max() > 255:
+        raise ConfigError("camera frames must hold values in [0, 255]", source=source, field=key)
+    pixels = np.rint(frames).astype(np.uint8)
+    channels = pixels.shape[-1]
+    if channels == 1:
+        return np.repeat(pixels, 3, axis=-1)
+    if channels == 4:
+        return np.ascontiguousarray(pixels[..., :3])
+    return pixels
 
 
 def _element_names(layout: Layout, keys: list[str]) -> list[str]:
@@ -115,62 +176,78 @@ def features(
             "names": None,
         }
     for k in image_keys:
-        feats[f"observation.images.{flat_name(k)}"] = {
+        h, w, c = layout.shapes[k]
+        feat: dict[str, Any] = {
             "dtype": "image",
-            "shape": layout.shapes[k],
+            "shape": (h, w, 3),
             "names": ["height", "width", "channels"],
         }
+        if c in _CONVERSIONS:
+            feat["info"] = {"unsnap.recorded_channels": c, "unsnap.conversion": _CONVERSIONS[c]}
+        feats[f"observation.images.{flat_name(k)}"] = feat
     return feats, state_keys, image_keys, missing
 
 
-def _call(fn: Any, *args: Any, task: str, **kw: Any) -> Any:
-    """Call a lerobot method that takes `task` as a keyword in some versions."""
-    if "task" in inspect.signature(fn).parameters:
-        kw["task"] = task
-    return fn(*args, **kw)
+def episode_frames(
+    source: Source, layout: Layout, state_keys: list[str], image_keys: list[str], missing: list[str]
+) -> dict[str, np.ndarray]:
+    """One episode as LeRobot features: name -> (n, *feature shape) float32 or uint8."""
+    ep, n = source.episode, source.n
+    state = concat(ep.series, slots(state_keys, layout.shapes, layout.units), n)
+    out = {
+        "observation.state": np.where(np.isfinite(state), state, 0.0).astype(np.float32),
+        "action": concat(ep.series, layout.action_slots(), n).astype(np.float32),
+    }
+    for k in missing:
+        lost = ~np.all(np.isfinite(ep.series[k].reshape(n, -1)), axis=1)
+        out[f"observation.missing.{flat_name(k)}"] = lost.astype(np.float32)[:, None]
+    for k in image_keys:
+        out[f"observation.images.{flat_name(k)}"] = as_rgb(
+            ep.series[k], key=k, source=str(source.path)
+        )
+    return out
+
+
+def write_plan(sources: list[Source], layout: Layout, folder: Path, *, repo_id: str) -> Plan:
+    """Write the frame plan of `sources` into the existing, empty `folder`."""
+    fps = fixed_rate(sources)
+    feats, state_keys, image_keys, missing = features(sources, layout)
+    episodes = []
+    for i, s in enumerate(sources):
+        name = f"episode_{i:06d}.npz"
+        np.savez(folder / name, **episode_frames(s, layout, state_keys, image_keys, missing))
+        episodes.append(PlanEpisode(name, str(s.episode.meta.get("task", DEFAULT_TASK)), s.n))
+    plan = Plan(folder, repo_id, fps, ROBOT_TYPE, feats, episodes)
+    lerobot_writer.save_plan(plan)
+    return plan
+
+
+def _run_writer(python: Path, plan: Plan, stage: Path) -> None:
+    script = Path(lerobot_writer.__file__)
+    # -I keeps the script's folder (which has this module, named lerobot.py) off sys.path.
+    cmd = [str(python), "-I", str(script), str(plan.folder), str(stage)]
+    done = subprocess.run(cmd, capture_output=True, text=True)
+    if done.returncode == lerobot_writer.EXIT_NO_LEROBOT:
+        raise MissingDependencyError(
+            "lerobot", "lerobot", f"Exporting a LeRobot dataset with {python}", hint=INSTALL_HINT
+        )
+    if done.returncode != 0:
+        last = (done.stderr.strip().splitlines() or ["(nothing on stderr)"])[-1]
+        raise LeRobotWriteError(
+            f"LeRobot's environment ({python}) could not write the dataset "
+            f"(exit status {done.returncode}): {last}"
+        )
 
 
 def write_lerobot(
     sources: list[Source], stage: Path, layout: Layout, *, repo_id: str = "unsnap/demos"
 ) -> Path:
     """Create a LeRobot dataset rooted at `stage` (which must not exist yet)."""
-    LeRobotDataset = import_lerobot_dataset()
-    fps = fixed_rate(sources)
-    feats, state_keys, image_keys, missing = features(sources, layout)
-    ds = LeRobotDataset.create(
-        repo_id=repo_id,
-        fps=fps,
-        features=feats,
-        root=stage,
-        robot_type="dual_iiwa14_hande",
-        use_videos=False,
-    )
-    state_slots = slots(state_keys, layout.shapes, layout.units)
-    takes_task = "task" in inspect.signature(ds.add_frame).parameters
-    for s in sources:
-        ep, n = s.episode, s.n
-        task = str(ep.meta.get("task", DEFAULT_TASK))
-        state = concat(ep.series, state_slots, n)
-        action = concat(ep.series, layout.action_slots(), n)
-        flags = {k: ~np.all(np.isfinite(ep.series[k].reshape(n, -1)), axis=1) for k in missing}
-        state = np.where(np.isfinite(state), state, 0.0).astype(np.float32)
-        for i in range(n):
-            frame: dict[str, Any] = {
-                "observation.state": state[i],
-                "action": action[i].astype(np.float32),
-            }
-            for k in missing:
-                frame[f"observation.missing.{flat_name(k)}"] = np.array(
-                    [flags[k][i]], dtype=np.float32
-                )
-            for k in image_keys:
-                frame[f"observation.images.{flat_name(k)}"] = ep.series[k][i].astype(np.uint8)
-            if takes_task:
-                ds.add_frame(frame, task=task)
-            else:
-                frame["task"] = task
-                ds.add_frame(frame)
-        _call(ds.save_episode, task=task)
-    if hasattr(ds, "finalize"):
-        ds.finalize()
+    backend = require_lerobot()
+    with tempfile.TemporaryDirectory(dir=stage.parent, prefix=".lerobot-plan-") as tmp:
+        plan = write_plan(sources, layout, Path(tmp), repo_id=repo_id)
+        if backend.python is None:
+            lerobot_writer.write_dataset(plan, stage)
+        else:
+            _run_writer(backend.python, plan, stage)
     return stage
