@@ -59,7 +59,7 @@ def export(
 ) -> None:
     """Export recorded episodes as an imitation-learning dataset: robomimic's HDF5 layout
     (data/demo_N/obs/..., actions, rewards, dones, states, attributes with rates, units and
-    frames; written with h5py) or a LeRobot dataset (needs the optional lerobot package).
+    frames; written with h5py) or a LeRobot dataset (written by the LeRobot environment named in UNSNAP_LEROBOT_PYTHON; docs/lerobot.md).
     Every input is checked first and the output appears only when complete.
 
     Example: unsnap export runs/*.npz --format robomimic --out datasets/cover

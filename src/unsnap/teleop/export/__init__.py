@@ -53,9 +53,9 @@ def export_episodes(
     out = Path(out)
     check_out(out, overwrite=overwrite)
     if format == "lerobot":
-        from unsnap.teleop.export.lerobot import import_lerobot_dataset
+        from unsnap.teleop.export.lerobot import require_lerobot
 
-        import_lerobot_dataset()  # fail before reading anything when it is missing
+        require_lerobot()  # fail before reading anything when it is missing
     sources = read_all(list(episodes))
     if not include_failed:
         sources = [s for s in sources if s.success]

@@ -97,11 +97,6 @@ def require_lerobot() -> Backend:
     )
 
 
-def import_lerobot_dataset() -> Backend:
-    """The old name of `require_lerobot`, which `export/__init__.py` still calls."""
-    return require_lerobot()
-
-
 def fixed_rate(sources: list[Source]) -> int:
     """The integer frame rate [Hz] every episode is sampled at (LeRobot needs one)."""
     period = float(sources[0].episode.meta.get("period_s", 0.0))
