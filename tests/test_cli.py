@@ -68,3 +68,40 @@ def test_readme_main_command_runs_a_whole_disassembly():
     )
     assert out.returncode == 0, out.stdout + out.stderr
     assert "SUCCESS" in out.stdout and "part released" in out.stdout
+
+
+def _no_session(*args, **kwargs):
+    pytest.fail("the session was built: the bad input should have been refused before it")
+
+
+@pytest.mark.parametrize("cmd", [["demo", "--headless"], ["cell"], ["teleop", "--headless"]])
+def test_a_negative_seed_is_refused_naming_the_flag_and_range(cmd, monkeypatch):
+    monkeypatch.setattr("unsnap.teleop.build.build_session", _no_session)
+    _mount_subapps()
+    r = runner.invoke(app, [*cmd, "--seed", "-1"])
+    assert r.exit_code == 2, r.output
+    assert "--seed" in r.output and "greater than or equal to 0" in r.output
+    assert "Traceback" not in r.output
+
+
+def test_demo_record_under_a_file_is_refused_before_the_session(tmp_path, monkeypatch):
+    monkeypatch.setattr("unsnap.teleop.build.build_session", _no_session)
+    blocker = tmp_path / "notes.txt"
+    blocker.write_text("a file, not a folder")
+    r = runner.invoke(app, ["demo", "--headless", "--record", str(blocker / "runs" / "ep")])
+    assert r.exit_code == 2, r.output
+    flat = " ".join(r.output.split())
+    assert "--record" in flat and "notes.txt" in flat and "is a file, not a folder" in flat
+    assert "Traceback" not in r.output
+
+
+def test_demo_record_where_no_file_can_be_made_is_refused_before_the_session(monkeypatch):
+    monkeypatch.setattr("unsnap.teleop.build.build_session", _no_session)
+    r = runner.invoke(app, ["demo", "--headless", "--record", "/proc/unsnap_episode"])
+    assert r.exit_code == 2, r.output
+    flat = " ".join(r.output.split())
+    assert (
+        "--record" in flat
+        and "cannot create a file in '/proc'" in flat
+        and "unsnap_episode" in flat
+    )

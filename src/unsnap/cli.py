@@ -81,7 +81,9 @@ def demo(
         "proposed",
         help="proposed (dual arm, hybrid), comparison (single arm, hybrid) or baseline (single arm, position).",
     ),
-    seed: int = typer.Option(0, help="Seed of the simulated operator and the sensor noise."),
+    seed: int = typer.Option(
+        0, min=0, help="Seed of the simulated operator and the sensor noise (0 or more)."
+    ),
     timeout: float = typer.Option(
         30.0, min=1.0, max=600.0, help="Give up after this much simulated time, in seconds."
     ),
@@ -89,7 +91,7 @@ def demo(
         None,
         help="Record the run as an episode at this path (.npz + .json; written in 1 s chunks while it runs).",
     ),
-    port: int = typer.Option(8080, help="Viewer port (loopback)."),
+    port: int = typer.Option(8080, min=1, max=65535, help="Viewer port (loopback)."),
     linger: float = typer.Option(
         5.0, min=0.0, help="Keep the viewer up this long after the end, in seconds."
     ),
@@ -103,16 +105,18 @@ def demo(
     """
     import time
 
-    from unsnap.errors import UnsnapError
+    from unsnap.errors import UnsnapError, check_output_file
     from unsnap.experiments.methods import resolve_methods
     from unsnap.teleop.build import build_session
 
     try:
+        if record is not None:  # before the session: a bad path must not fail 20 s in
+            check_output_file(record.with_suffix(".npz"), field="--record")
         (spec,) = resolve_methods([method])
         cfg = spec.session_config(timeout=timeout)
         session = build_session(cfg, seed=seed, record=record if record is not None else False)
     except UnsnapError as e:
-        console.print(f"[red]error:[/] {e}")
+        console.print("[red]error:[/]", e)  # the error as an object: rich reads no markup in it
         raise typer.Exit(2) from None
     viewer = None
     if not headless:
@@ -168,7 +172,7 @@ def demo(
 
 @app.command()
 def cell(
-    seed: int = typer.Option(0, help="Seed of the sensor noise."),
+    seed: int = typer.Option(0, min=0, help="Seed of the sensor noise (0 or more)."),
 ) -> None:
     """Describe the simulated work cell: arms, joint limits, bodies.
 

@@ -3,6 +3,8 @@
 
 from __future__ import annotations
 
+from pathlib import Path
+
 
 class UnsnapError(Exception):
     """Base class of every error unsnap raises on purpose."""
@@ -77,3 +79,49 @@ def check_range(
             f"{v:g}{u} is outside the allowed range {brackets}{u}", source=source, field=field
         )
     return v
+
+
+def check_output_file(path: str | Path, *, field: str, source: str | None = None) -> Path:
+    """Return `path` if a file can be written there (its folder exists and takes a file, or
+    can be made); else raise `ConfigError` naming the field, the path and why not.
+
+    Meant to run before any long work, so a bad destination fails at once and not after
+    the work is done. Leaves nothing behind (it creates no folder).
+    """
+    p = Path(path)
+    if p.is_dir():
+        raise ConfigError(f"{str(p)!r} is a folder; give a file name", source=source, field=field)
+    _check_writable(p, p.parent, field=field, source=source)
+    return p
+
+
+def check_output_dir(path: str | Path, *, field: str, source: str | None = None) -> Path:
+    """Return `path` if files can be written in it, or in the folders a writer would make
+    for it; else raise `ConfigError` naming the field, the path and why not. Creates nothing."""
+    d = Path(path)
+    _check_writable(d, d, field=field, source=source)
+    return d
+
+
+def _check_writable(target: Path, folder: Path, *, field: str, source: str | None) -> None:
+    import os
+    import tempfile
+
+    existing = next((a for a in (folder, *folder.parents) if a.exists()), Path("."))
+    if not existing.is_dir():
+        raise ConfigError(
+            f"cannot write {str(target)!r}: {str(existing)!r} is a file, not a folder",
+            source=source,
+            field=field,
+        )
+    try:  # os.access says yes to root in /proc and on read-only mounts; a real file does not lie
+        fd, tmp = tempfile.mkstemp(dir=existing, prefix=".unsnap-write-check-")
+    except OSError as e:
+        raise ConfigError(
+            f"cannot write {str(target)!r}: cannot create a file in {str(existing)!r} "
+            f"({e.strerror or e})",
+            source=source,
+            field=field,
+        ) from None
+    os.close(fd)
+    os.unlink(tmp)

@@ -191,7 +191,9 @@ def teleop(
         False, "--headless", help="Run without the browser viewer (required on hardware)."
     ),
     port: int = typer.Option(8080, help="Viewer port (loopback)."),
-    seed: int = typer.Option(0, help="Seed of the simulated cell's sensor noise."),
+    seed: int = typer.Option(
+        0, min=0, help="Seed of the simulated cell's sensor noise (0 or more)."
+    ),
     timeout: float = typer.Option(
         120.0, min=1.0, max=3600.0, help="Give up after this much session time, in seconds."
     ),
