@@ -49,7 +49,7 @@ class NotConnectedError(HardwareError):
 
 
 def check_range(
-    value: float,
+    value: float | str,
     *,
     field: str,
     low: float | None = None,

@@ -53,3 +53,23 @@ def test_a_malformed_file_exits_2_naming_the_field(tmp_path: Path) -> None:
     res = runner.invoke(app, ["directions", str(path)])
     assert res.exit_code == 2
     assert "mates[0].return_angle_deg" in res.output and "(0, 90) deg" in res.output
+
+
+def test_an_unknown_part_exits_2_listing_the_parts() -> None:
+    res = runner.invoke(app, ["directions", "--part", "nope"])
+    assert res.exit_code == 2, res.output
+    flat = " ".join(res.output.split())
+    assert "--part" in flat and "no part 'nope'" in flat and "housing, front_cover" in flat
+
+
+def test_json_under_a_file_is_refused_before_the_work(tmp_path: Path, monkeypatch) -> None:
+    def no_work(*args, **kwargs):
+        raise AssertionError("the directions were estimated: --json should have been refused")
+
+    monkeypatch.setattr("unsnap.affordance.directions.estimate_directions", no_work)
+    blocker = tmp_path / "notes"
+    blocker.write_text("a file")
+    res = runner.invoke(app, ["directions", "--json", str(blocker / "d.json")])
+    assert res.exit_code == 2, res.output
+    flat = " ".join(res.output.split())
+    assert "--json" in flat and "is a file, not a folder" in flat and "snap-fits" not in flat

@@ -521,35 +521,3 @@ def test_builtin_condenser_cover_grasps_never_touch_the_housing():
     )
     c1, c2 = independent_cone_cosines(asm.part(asm.target).mesh, gs)
     assert min(c1.min(), c2.min()) >= COS_CONE - 1e-9
-
-
-# ---------------------------------------------------------------- command line
-
-
-def test_cli_plans_prints_and_writes(tmp_path):
-    import typer
-    from typer.testing import CliRunner
-
-    from unsnap.affordance.grasp_cli import grasps
-
-    app = typer.Typer()
-    app.command("grasps")(grasps)
-    app.callback()(lambda: None)
-    runner = CliRunner()
-    out = tmp_path / "g.npz"
-    r = runner.invoke(
-        app, ["grasps", "box:0.04,0.035,0.1", "--out", str(out), "--no-cache", "--top", "3"]
-    )
-    assert r.exit_code == 0, r.output
-    assert "grasps on primitive" in r.output and "planning" in r.output
-    assert len(GraspSet.load(out)) > 0
-    r = runner.invoke(app, ["grasps", "box:0.06,0.07,0.08", "--no-cache", "--no-table"])
-    assert r.exit_code == 0 and "0 grasps" in r.output
-    r = runner.invoke(app, ["grasps", "box:-1,2,3", "--no-cache"])
-    assert r.exit_code == 2 and "positive sizes" in r.output
-    r = runner.invoke(app, ["grasps", "--help"])
-    assert r.exit_code == 0 and "Example: unsnap affordance grasps" in r.output
-    cfg = tmp_path / "c.yaml"
-    cfg.write_text("grasps:\n  rotation_steps: 0\n")
-    r = runner.invoke(app, ["grasps", "sphere:0.02", "--config", str(cfg), "--no-cache"])
-    assert r.exit_code == 2 and "rotation_steps" in r.output

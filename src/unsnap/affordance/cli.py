@@ -11,7 +11,7 @@ import typer
 from rich.console import Console
 from rich.table import Table
 
-from unsnap.errors import UnsnapError
+from unsnap.errors import ConfigError, UnsnapError, check_output_file
 
 app = typer.Typer(
     help="Affordances computed from a part's geometry: which way snap-fits release, and how hard they hold.",
@@ -54,10 +54,16 @@ def directions(
     console = Console(width=max(Console().width, 100))
     err = Console(stderr=True)
     try:
+        if json_out is not None:  # before the work, so the table is not printed in vain
+            check_output_file(json_out, field="--json")
         asm = load_builtin() if assembly is None else load_assembly(assembly)
+        if part is not None and part not in asm.parts:
+            raise ConfigError(
+                f"no part {part!r} in {asm.name!r}; parts: {', '.join(asm.parts)}", field="--part"
+            )
         report = estimate_directions(asm, part)
     except UnsnapError as e:
-        err.print(f"[red]error:[/red] {e}")
+        err.print("[red]error:[/red]", e)  # the error as an object: rich reads no markup in it
         raise typer.Exit(code=2) from None
 
     table = Table(title=f"snap-fits of {report.part!r} in {report.assembly!r}")

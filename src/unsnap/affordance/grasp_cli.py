@@ -13,9 +13,10 @@ import typer
 from rich.console import Console
 from rich.table import Table
 
-from unsnap.errors import UnsnapError
+from unsnap.errors import ConfigError, UnsnapError, check_output_file
 
 console = Console()
+MESH_SUFFIXES = (".stl", ".obj", ".ply", ".off", ".glb")
 
 
 def _resolve_part(part: str, assembly: Path | None, table: bool) -> tuple[Any, list[Any], Any, str]:
@@ -28,18 +29,17 @@ def _resolve_part(part: str, assembly: Path | None, table: bool) -> tuple[Any, l
         mesh = primitive(part)
         obstacles = [table_obstacle(float(mesh.bounds[0, 2]))] if table else []
         return mesh, obstacles, np.eye(4), f"primitive {part}"
-    if assembly is None and Path(part).suffix.lower() in {".stl", ".obj", ".ply", ".off", ".glb"}:
-        import trimesh
+    if assembly is None and Path(part).suffix.lower() in MESH_SUFFIXES:
+        from unsnap.assembly.loader import read_mesh_file
 
-        p = Path(part)
-        if not p.is_file():
-            raise typer.BadParameter(f"no such mesh file: {p}", param_hint="PART")
-        loaded = trimesh.load(p, force="mesh")
-        if not isinstance(loaded, trimesh.Trimesh):
-            raise typer.BadParameter(f"{p} holds no triangle mesh", param_hint="PART")
-        mesh = loaded
+        mesh = read_mesh_file(part, field="PART")
         obstacles = [table_obstacle(float(mesh.bounds[0, 2]))] if table else []
-        return mesh, obstacles, np.eye(4), f"mesh {p}"
+        return mesh, obstacles, np.eye(4), f"mesh {part}"
+    if assembly is None and Path(part).is_file():
+        raise ConfigError(
+            f"{part!r} is a file but not a mesh file this reads ({', '.join(MESH_SUFFIXES)})",
+            field="PART",
+        )
     from unsnap.assembly import load_assembly, load_builtin
 
     asm = load_builtin() if assembly is None else load_assembly(assembly)
@@ -48,6 +48,68 @@ def _resolve_part(part: str, assembly: Path | None, table: bool) -> tuple[Any, l
         asm, name, table_height=0.0 if table else None
     )
     return mesh, obstacles, T_world_part, f"part {name!r} of assembly {asm.name!r}"
+
+
+def _check_convex(mesh: Any, what: str) -> None:
+    """Refuse a non-convex part for --physics (MuJoCo would shake its convex hull)."""
+    from unsnap.affordance.grasp_physics import is_convex_enough
+
+    if not is_convex_enough(mesh):
+        raise ConfigError(
+            f"{what} is not convex (volume {abs(mesh.volume) * 1e6:.3g} cm^3, convex hull "
+            f"{mesh.convex_hull.volume * 1e6:.3g} cm^3) and MuJoCo collides a mesh as its "
+            "convex hull; add --convex-hull to shake the hull anyway, or leave out --physics",
+            field="--physics",
+        )
+
+
+def why_no_grasps(
+    mesh: Any, counts: dict[str, Any], *, config: Any, gripper: Any, table: bool, others: int
+) -> str:
+    """Why planning on `mesh` gave no grasp, from the stage whose count fell to zero
+    (`counts` as in the plan's meta), in words a user can act on."""
+    import trimesh
+
+    ext = np.sort(trimesh.bounds.oriented_bounds(mesh)[1])  # (3,) narrowest first [m]
+    size = " x ".join(f"{1e3 * e:.3g}" for e in ext[::-1]) + " mm"
+    if not mesh.is_watertight:
+        open_edges = len(trimesh.grouping.group_rows(mesh.edges_sorted, require_count=1))
+        return (
+            f"the mesh is not a closed surface ({open_edges} of its edges border one face "
+            "only); the planner needs a solid part's closed mesh"
+        )
+    pad_w, pad_d = 2 * gripper.finger_half[1], gripper.pad_depth
+    if not counts.get("facets") or not counts.get("samples"):
+        small = (
+            f"the part ({size}) is smaller than the finger pads ({1e3 * pad_w:.0f} x "
+            f"{1e3 * pad_d:.0f} mm): "
+            if ext[-1] < min(pad_w, pad_d)
+            else f"the part ({size}) has no face to put a finger pad on: "
+        )
+        return small + (
+            f"no flat face reaches min_facet_area {config.min_facet_area * 1e6:.3g} mm^2 with a "
+            f"{config.boundary_margin * 1e3:.3g} mm margin to its edges"
+        )
+    lo, hi = config.width_limits(gripper.stroke)
+    if not counts.get("pairs"):
+        if ext[0] > hi:
+            return (
+                f"the part is too wide for the Hand-E: {1e3 * ext[0]:.1f} mm at its narrowest "
+                f"({size}), and the jaws take at most {1e3 * hi:.0f} mm ({1e3 * gripper.stroke:.0f} "
+                f"mm stroke less {1e3 * config.opening_clearance:.0f} mm opening clearance)"
+            )
+        if ext[-1] < lo:
+            return f"the part ({size}) is narrower than min_width {1e3 * lo:.3g} mm"
+        return (
+            "no two faces oppose each other within the friction cone (friction_coefficient "
+            f"{config.friction_coefficient:g}) at a width in [{1e3 * lo:.3g}, {1e3 * hi:.3g}] mm"
+        )
+    if not counts.get("collision_free"):
+        blockers = [f"the {others} other parts"] if others else []
+        blockers += ["the table (try --no-table)"] if table else []
+        blocker = " or ".join(blockers) or "the part itself (the fingers find no room)"
+        return f"all {counts.get('poses', 0)} gripper poses collide with {blocker}"
+    return "every collision-free pose was dropped in scoring"
 
 
 def grasps(
@@ -94,6 +156,15 @@ def grasps(
             help="Lift-and-shake the N best grasps in MuJoCo and report how many hold.",
         ),
     ] = 0,
+    convex_hull: Annotated[
+        bool,
+        typer.Option(
+            "--convex-hull",
+            help="With --physics on a part that is not convex: shake it as its convex hull "
+            "(what MuJoCo collides; optimistic for grasps in hollows). Without it such a "
+            "part is refused before planning.",
+        ),
+    ] = False,
 ) -> None:
     """Plan parallel-jaw (Hand-E) grasp candidates on a part and print a summary.
 
@@ -105,12 +176,14 @@ def grasps(
     from unsnap.robots.hande_geometry import HANDE
 
     try:
+        if out is not None:  # before planning and the shake, so a bad path wastes no work
+            if out.suffix not in (".json", ".npz"):
+                raise ConfigError(f"{str(out)!r} must end in .json or .npz", field="--out")
+            check_output_file(out, field="--out")
         cfg = GraspPlannerConfig.from_yaml(config) if config is not None else GraspPlannerConfig()
-        if out is not None and out.suffix not in (".json", ".npz"):
-            raise typer.BadParameter(
-                "the output file must end in .json or .npz", param_hint="--out"
-            )
         mesh, obstacles, T_world_part, what = _resolve_part(part, assembly, table)
+        if physics and not convex_hull:
+            _check_convex(mesh, what)
         planner = GraspPlanner(
             cfg, cache_dir=None if no_cache else (cache_dir or default_cache_dir())
         )
@@ -122,13 +195,19 @@ def grasps(
             use_cache=not no_cache,
         )
     except UnsnapError as e:
-        console.print(f"[red]error:[/] {e}")
+        console.print("[red]error:[/]", e)  # the error as an object: rich reads no markup in it
         raise typer.Exit(2) from None
     except KeyError as e:
-        console.print(f"[red]error:[/] {e.args[0] if e.args else e}")
+        console.print("[red]error:[/]", e.args[0] if e.args else e)
         raise typer.Exit(2) from None
 
     counts = gs.meta.get("counts", {})
+    if gs.n_grasps == 0:
+        reason = why_no_grasps(
+            mesh, counts, config=cfg, gripper=HANDE, table=table, others=len(obstacles) - table
+        )
+        console.print(f"[red]no grasps[/] on {what}:", reason)
+        raise typer.Exit(1)
     timings = gs.meta.get("timings_s", {})
     total = sum(timings.values())
     console.print(
@@ -161,15 +240,19 @@ def grasps(
                 " ".join(f"{v:+.2f}" for v in T_world[i, :3, 0]),
             )
         console.print(t)
+    if out is not None:  # before the shake, which takes minutes: nothing is lost if it is cut
+        path = gs.save(out)
+        console.print(f"  wrote {len(gs)} candidates (both finger orders) to {path}")
     if physics and len(gs):
         from unsnap.affordance.grasp_physics import hold_fraction
 
-        frac, trials = hold_fraction(mesh, gs, top=physics)
+        try:
+            frac, trials = hold_fraction(mesh, gs, top=physics, allow_convex_hull=convex_hull)
+        except UnsnapError as e:
+            console.print("[red]error:[/]", e)
+            raise typer.Exit(2) from None
         worst = max((tr.slip_position for tr in trials), default=math.nan)
         console.print(
             f"  physics: {sum(tr.held for tr in trials)}/{len(trials)} held "
             f"({frac:.0%}), worst slip {worst * 1e3:.1f} mm"
         )
-    if out is not None:
-        path = gs.save(out)
-        console.print(f"  wrote {len(gs)} candidates (both finger orders) to {path}")

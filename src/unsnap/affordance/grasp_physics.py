@@ -93,6 +93,17 @@ def _min_jerk(s: float) -> float:
     return s * s * s * (10.0 - 15.0 * s + 6.0 * s * s)
 
 
+CONVEX_VOLUME_TOLERANCE = 0.01
+"""A part counts as convex when its volume is within this fraction of its hull's."""
+
+
+def is_convex_enough(part: trimesh.Trimesh) -> bool:
+    """Whether MuJoCo, which collides a mesh as its convex hull, collides `part` as it is
+    (its volume within `CONVEX_VOLUME_TOLERANCE` of its hull's)."""
+    hull = part.convex_hull
+    return abs(hull.volume - abs(part.volume)) <= CONVEX_VOLUME_TOLERANCE * hull.volume
+
+
 class GraspRig:
     """A MuJoCo model of the free-floating Hand-E and one convex part (mesh in its own
     frame [m]); a non-convex part raises `MeshError` unless `allow_convex_hull`."""
@@ -107,12 +118,11 @@ class GraspRig:
     ) -> None:
         import mujoco
 
-        hull = part.convex_hull
-        if not allow_convex_hull and abs(hull.volume - abs(part.volume)) > 0.01 * hull.volume:
+        if not allow_convex_hull and not is_convex_enough(part):
             raise MeshError(
                 "MuJoCo collides a mesh as its convex hull and this part is not convex "
-                f"(volume {abs(part.volume):.3g} m^3 vs hull {hull.volume:.3g} m^3); decompose it "
-                "or pass allow_convex_hull=True"
+                f"(volume {abs(part.volume):.3g} m^3 vs hull {part.convex_hull.volume:.3g} m^3); "
+                "decompose it or pass allow_convex_hull=True"
             )
 
         self._mj = mujoco
@@ -341,11 +351,13 @@ def hold_fraction(
     top: int = 20,
     config: PhysicsCheckConfig | None = None,
     gripper: HandEGeometry = HANDE,
+    allow_convex_hull: bool = False,
 ) -> tuple[float, list[GraspTrial]]:
-    """Run the trial on the `top` best distinct grasps; (fraction that held, trials)."""
+    """Run the trial on the `top` best distinct grasps; (fraction that held, trials).
+    allow_convex_hull: shake a non-convex part as its convex hull (see `GraspRig`)."""
     best = grasps.top(top)
     if len(best) == 0:
         return 0.0, []
-    rig = GraspRig(part, config=config, gripper=gripper)
+    rig = GraspRig(part, config=config, gripper=gripper, allow_convex_hull=allow_convex_hull)
     trials = [rig.trial(best.T_part_gripper[i], float(best.opening[i])) for i in range(len(best))]
     return sum(t.held for t in trials) / len(trials), trials

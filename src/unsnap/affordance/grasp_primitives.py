@@ -9,14 +9,16 @@ import re
 import numpy as np
 import trimesh
 
-from unsnap.errors import ConfigError
+from unsnap.errors import ConfigError, check_range
 
 SPEC_HELP = "box:X,Y,Z | cylinder:R,H | sphere:R | plate:X,Y,T (metres)"
 _ARITY = {"box": 3, "cylinder": 2, "sphere": 1, "plate": 3}
-_SPEC = re.compile(r"^(box|cylinder|sphere|plate):([0-9eE+\-.,\s]+)$")
+_SPEC = re.compile(r"^(box|cylinder|sphere|plate):(.*)$", re.DOTALL)
+MAX_SIZE_M = 10.0
 
 
 def is_primitive_spec(text: str) -> bool:
+    """Whether `text` names a primitive (``kind:...``); `primitive` then checks its sizes."""
     return _SPEC.match(text.strip()) is not None
 
 
@@ -24,19 +26,30 @@ def primitive(spec: str) -> trimesh.Trimesh:
     """A closed mesh centred at the origin from `spec` (see `SPEC_HELP`), e.g. "box:0.04,0.035,0.1".
 
     Cylinders have their axis on z; a plate is a box whose third size is its thickness.
+    Raises `ConfigError` naming the bad size and the allowed range (0, 10) m.
     """
     m = _SPEC.match(spec.strip())
     if m is None:
         raise ConfigError(f"not a primitive spec; expected {SPEC_HELP}", field="part")
     kind = m.group(1)
-    try:
-        vals = [float(v) for v in m.group(2).split(",") if v.strip()]
-    except ValueError:
-        raise ConfigError(f"bad numbers in {spec!r}; expected {SPEC_HELP}", field="part") from None
-    if len(vals) != _ARITY[kind] or not all(0 < v < 10 for v in vals):
+    texts = [v.strip() for v in m.group(2).split(",")]
+    if len(texts) != _ARITY[kind]:
         raise ConfigError(
-            f"{kind} needs {_ARITY[kind]} positive sizes below 10 m, got {vals}", field="part"
+            f"{kind} needs {_ARITY[kind]} sizes, got {len(texts)} in {spec!r}; expected {SPEC_HELP}",
+            field="part",
         )
+    vals = [
+        check_range(
+            t,
+            field=f"part {spec!r}, size {i + 1}",
+            low=0.0,
+            high=MAX_SIZE_M,
+            low_inclusive=False,
+            high_inclusive=False,
+            unit="m",
+        )
+        for i, t in enumerate(texts)
+    ]
     if kind in ("box", "plate"):
         return trimesh.creation.box(extents=vals)
     if kind == "cylinder":

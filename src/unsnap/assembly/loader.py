@@ -265,24 +265,37 @@ def _primitive_mesh(prim: PrimitiveSpec, i: int, source: str) -> trimesh.Trimesh
     raise ConfigError("give exactly one of box or cylinder", source=source, field=f)
 
 
-def _file_mesh(mesh_path: str, i: int, source: str, base_dir: Path) -> trimesh.Trimesh:
-    f = f"parts[{i}].mesh"
-    path = Path(mesh_path)
-    if not path.is_absolute():
-        path = base_dir / path
+def read_mesh_file(
+    path: str | Path, *, source: str | None = None, field: str | None = None
+) -> trimesh.Trimesh:
+    """The triangle mesh in the file `path` (.stl, .obj, .ply, ...), or `AssemblyMeshError`
+    naming the file (and `source`/`field` when given): missing, unreadable, or no triangles."""
+    path = Path(path)
     if not path.is_file():
-        raise AssemblyMeshError(f"mesh file {str(path)!r} does not exist", source=source, field=f)
+        raise AssemblyMeshError(
+            f"mesh file {str(path)!r} does not exist", source=source, field=field
+        )
     try:
         loaded = trimesh.load(path, force="mesh")
     except Exception as e:  # trimesh raises many kinds for unreadable files
         raise AssemblyMeshError(
-            f"cannot read mesh file {str(path)!r}: {e}", source=source, field=f
+            f"cannot read mesh file {str(path)!r}: {e}", source=source, field=field
         ) from None
-    if not isinstance(loaded, trimesh.Trimesh):
+    if not isinstance(loaded, trimesh.Trimesh) or len(loaded.faces) == 0:
+        # trimesh reads an empty, text or garbage file as a mesh without faces
         raise AssemblyMeshError(
-            f"mesh file {str(path)!r} holds no triangle mesh", source=source, field=f
+            f"mesh file {str(path)!r} holds no triangle mesh (empty, or not a mesh file)",
+            source=source,
+            field=field,
         )
     return loaded
+
+
+def _file_mesh(mesh_path: str, i: int, source: str, base_dir: Path) -> trimesh.Trimesh:
+    path = Path(mesh_path)
+    if not path.is_absolute():
+        path = base_dir / path
+    return read_mesh_file(path, source=source, field=f"parts[{i}].mesh")
 
 
 def _part_mesh(
