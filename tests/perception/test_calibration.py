@@ -15,6 +15,7 @@ from unsnap.geometry.se3 import (
 from unsnap.perception.calibration import (
     CalibrationError,
     CameraCalibration,
+    InconsistentCorrespondencesError,
     board_view_T_world_cam,
     calibrate_from_board,
     calibrate_from_correspondences,
@@ -42,6 +43,37 @@ def test_recovers_a_known_transform_from_noisy_correspondences():
     # The residual reports the noise: rms of 3D Gaussian noise with 2 mm per axis ~ 3.5 mm.
     assert 0.0025 < calib.residual_rms_m < 0.0045 and calib.residual_max_m >= calib.residual_rms_m
     assert calib.method == "correspondences" and calib.observations == 40
+
+
+def _noisy_pair(n=12, noise=0.001, seed=0):
+    rng = np.random.default_rng(seed)
+    world = rng.uniform([-0.4, -0.4, 0.0], [0.4, 0.4, 0.5], size=(n, 3))
+    cam = transform_points(transform_inverse(T_WORLD_CAM), world) + rng.normal(0, noise, (n, 3))
+    return world, cam
+
+
+def test_a_fit_within_the_allowed_rms_passes():
+    world, cam = _noisy_pair()
+    calib = calibrate_from_correspondences(world, cam, max_rms_m=0.010)
+    assert calib.residual_rms_m < 0.010
+
+
+def test_one_wrong_point_is_refused_and_named_first():
+    world, cam = _noisy_pair()
+    cam[4, 2] = -cam[4, 2]  # one z flipped
+    labels = [f"line {i + 2}" for i in range(len(world))]
+    with pytest.raises(InconsistentCorrespondencesError, match=r"worst: line 6 \(") as e:
+        calibrate_from_correspondences(world, cam, max_rms_m=0.010, labels=labels)
+    assert "above the allowed 10 mm" in str(e.value) and "scale" not in str(e.value)
+    assert isinstance(e.value, CalibrationError)
+
+
+def test_mixed_units_are_named_as_a_scale():
+    world, cam = _noisy_pair()
+    with pytest.raises(InconsistentCorrespondencesError, match="10x the camera points in scale"):
+        calibrate_from_correspondences(world * 10, cam, max_rms_m=0.010)
+    with pytest.raises(InconsistentCorrespondencesError, match="worst: point "):
+        calibrate_from_correspondences(world * 10, cam, max_rms_m=0.010)
 
 
 def test_exact_correspondences_fit_exactly_and_scale_is_recovered():

@@ -199,3 +199,77 @@ def test_record_camera_from_a_simulated_scene(tmp_path):
         frames = list(cam.frames())
     assert len(frames) == 2 and frames[0].intrinsics.width == 80
     assert np.allclose(frames[0].depth_m, 1.0)  # the floor, 1 m below, to the millimetre
+
+
+def _points_csv(path, world, cam):
+    with open(path, "w", newline="") as f:
+        wr = csv.writer(f)
+        wr.writerow(["x_world", "y_world", "z_world", "x_cam", "y_cam", "z_cam"])
+        wr.writerows(np.c_[world, cam].tolist())
+    return path
+
+
+def _consistent_points(n=12):
+    rng = np.random.default_rng(2)
+    T = make_transform(rotvec_to_matrix([0.2, 2.8, -0.1]), [0.5, -0.2, 1.2])
+    world = rng.uniform(-0.3, 0.3, (n, 3))
+    return world, transform_points(transform_inverse(T), world) + rng.normal(0, 0.001, (n, 3))
+
+
+def _flat(text):
+    return " ".join(text.split())
+
+
+def test_calibrate_points_refuses_disagreeing_points_naming_the_worst(tmp_path):
+    world, cam = _consistent_points()
+    cam[3, 2] = -cam[3, 2]  # the fourth point (line 5) has its z flipped
+    pts = _points_csv(tmp_path / "pts.csv", world, cam)
+    out = tmp_path / "calib.yaml"
+    result = runner.invoke(app, ["calibrate", "points", str(pts), "--out", str(out)])
+    assert result.exit_code == 2, result.output
+    flat = _flat(result.output)
+    assert "pts.csv" in flat and "above the allowed 10 mm" in flat and "worst: line 5 (" in flat
+    assert "--max-rms" in flat and "--force" in flat and "Nothing written" in flat
+    assert not out.exists()
+
+
+def test_calibrate_points_names_mixed_units(tmp_path):
+    world, cam = _consistent_points()
+    pts = _points_csv(tmp_path / "pts.csv", world * 10, cam)
+    out = tmp_path / "calib.yaml"
+    result = runner.invoke(app, ["calibrate", "points", str(pts), "--out", str(out)])
+    assert result.exit_code == 2 and "10x the camera points in scale" in _flat(result.output)
+    assert not out.exists()
+
+
+def test_calibrate_points_max_rms_and_force(tmp_path):
+    world, cam = _consistent_points()
+    pts = _points_csv(tmp_path / "pts.csv", world, cam)
+    out = tmp_path / "calib.yaml"
+    tight = ["calibrate", "points", str(pts), "--out", str(out), "--max-rms", "0.5"]
+    result = runner.invoke(app, tight)
+    assert result.exit_code == 2 and "above the allowed 0.5 mm" in _flat(result.output)
+    assert not out.exists()
+    result = runner.invoke(app, [*tight, "--force"])
+    assert result.exit_code == 0, result.output
+    assert "written anyway (--force)" in _flat(result.output) and out.exists()
+    result = runner.invoke(app, [*tight[:-1], "-1"])
+    assert result.exit_code == 2 and "--max-rms" in result.output
+
+
+def test_calibrate_points_out_and_input_problems_are_named(tmp_path):
+    world, cam = _consistent_points()
+    pts = _points_csv(tmp_path / "pts.csv", world, cam)
+    blocker = tmp_path / "notes"
+    blocker.write_text("a file")
+    result = runner.invoke(app, ["calibrate", "points", str(pts), "--out", str(blocker / "c.yaml")])
+    assert result.exit_code == 2 and "--out" in result.output
+    assert "is a file, not a folder" in _flat(result.output)
+    binary = tmp_path / "pts.bin"
+    binary.write_bytes(bytes(range(256)))
+    for bad in (binary, tmp_path):
+        result = runner.invoke(
+            app, ["calibrate", "points", str(bad), "--out", str(tmp_path / "c.yaml")]
+        )
+        assert result.exit_code == 2, result.output
+        assert "cannot read it as a CSV text file" in _flat(result.output)

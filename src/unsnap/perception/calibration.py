@@ -39,7 +39,7 @@ from unsnap.geometry.se3 import (
     transform_inverse,
 )
 from unsnap.perception.charuco import BoardObservation
-from unsnap.perception.rigid_fit import CalibrationError, fit_rigid_transform
+from unsnap.perception.rigid_fit import CalibrationError, RigidFit, fit_rigid_transform
 from unsnap.perception.validation import read_yaml_mapping, validate_model
 
 F64 = NDArray[np.float64]
@@ -55,6 +55,7 @@ Method = Literal["correspondences", "charuco", "manual"]
 __all__ = [
     "CalibrationError",
     "CameraCalibration",
+    "InconsistentCorrespondencesError",
     "board_view_T_world_cam",
     "calibrate_from_board",
     "calibrate_from_correspondences",
@@ -77,12 +78,34 @@ class CameraCalibration:
     created: str = ""
 
 
+class InconsistentCorrespondencesError(CalibrationError):
+    """A fit was found but its residual is above the allowed: the points disagree (a wrong
+    point, a flipped axis, mixed units). The message names the worst points."""
+
+
 def calibrate_from_correspondences(
-    points_world: ArrayLike, points_cam: ArrayLike, *, camera: str = ""
+    points_world: ArrayLike,
+    points_cam: ArrayLike,
+    *,
+    camera: str = "",
+    max_rms_m: float | None = None,
+    labels: Sequence[str] | None = None,
 ) -> CameraCalibration:
     """T_world_cam from the same physical points measured in the world frame (e.g. the
-    robot's tool tip from forward kinematics) and in the camera frame, both (n, 3) [m]."""
+    robot's tool tip from forward kinematics) and in the camera frame, both (n, 3) [m].
+
+    max_rms_m: refuse a fit whose residual rms is above this [m] (None: accept any);
+    labels: (n,) names of the points for that message (default: "point 1", ...).
+
+    Raises:
+        InconsistentCorrespondencesError: rms above `max_rms_m`, naming the worst points.
+        CalibrationError: too few, non-finite or collinear points.
+    """
     fit = fit_rigid_transform(points_world, points_cam)
+    if max_rms_m is not None and fit.rms_m > max_rms_m:
+        raise InconsistentCorrespondencesError(
+            _disagreement(fit, points_world, points_cam, max_rms_m=max_rms_m, labels=labels)
+        )
     return CameraCalibration(
         T_world_cam=fit.T_a_b,
         method="correspondences",
@@ -92,6 +115,35 @@ def calibrate_from_correspondences(
         camera=camera,
         created=_now(),
     )
+
+
+def _disagreement(
+    fit: RigidFit,
+    points_world: ArrayLike,
+    points_cam: ArrayLike,
+    *,
+    max_rms_m: float,
+    labels: Sequence[str] | None,
+    worst: int = 3,
+) -> str:
+    """Why a fit is refused: its rms against the allowed, the worst points, and a scale
+    mismatch when a similarity fit explains the points much better."""
+    r = fit.residuals_m
+    names = list(labels) if labels is not None else [f"point {i + 1}" for i in range(len(r))]
+    order = np.argsort(-r, kind="stable")[:worst]
+    text = (
+        f"the correspondences disagree: residual rms {fit.rms_m * 1e3:.1f} mm is above the "
+        f"allowed {max_rms_m * 1e3:g} mm; worst: "
+        + ", ".join(f"{names[i]} ({r[i] * 1e3:.1f} mm)" for i in order)
+    )
+    scaled = fit_rigid_transform(points_world, points_cam, with_scale=True)
+    mismatch = scaled.scale > 0 and abs(math.log(scaled.scale)) > math.log(1.05)
+    if mismatch and scaled.rms_m < 0.1 * fit.rms_m:
+        text += (
+            f"; the world points are {scaled.scale:.3g}x the camera points in scale (mixed "
+            f"units?): with that scale the rms would be {scaled.rms_m * 1e3:.1f} mm"
+        )
+    return text
 
 
 def calibrate_from_board(

@@ -12,7 +12,7 @@ import cv2
 import numpy as np
 import typer
 
-from unsnap.errors import ConfigError, UnsnapError
+from unsnap.errors import ConfigError, UnsnapError, check_output_file
 from unsnap.geometry.se3 import pose_to_transform, quat_normalize
 from unsnap.perception.charuco import CharucoBoardConfig
 from unsnap.perception.sources import SPEC_HELP
@@ -85,6 +85,10 @@ def record_camera(
         raise _fail(e) from None
 
 
+MAX_RMS_MM = 10.0
+"""Default largest residual rms of a calibration fit [mm]; above it the points disagree."""
+
+
 @calibrate_app.command("points")
 def calibrate_points(
     points: Annotated[
@@ -92,16 +96,46 @@ def calibrate_points(
     ],
     out: Annotated[Path, typer.Option("--out", "-o", help="Calibration YAML to write.")],
     camera: Annotated[str, typer.Option(help="Free-text camera name stored in the file.")] = "",
+    max_rms: Annotated[
+        float,
+        typer.Option(
+            min=0.0,
+            help="Refuse a fit whose residual rms is above this [mm]: the points disagree "
+            "(a wrong point, a flipped axis, mm for m).",
+        ),
+    ] = MAX_RMS_MM,
+    force: Annotated[
+        bool, typer.Option("--force", help="Write the fit even when it is above --max-rms.")
+    ] = False,
 ) -> None:
     """Fit T_world_cam to point correspondences (Kabsch) and report the residual.
 
+    A fit above --max-rms is refused (exit 2, nothing written) naming the CSV lines that
+    disagree most.
+
     Example: unsnap calibrate points tool_tips.csv --out calib/camera.yaml
     """
-    from unsnap.perception.calibration import calibrate_from_correspondences, save_calibration
+    from unsnap.perception.calibration import (
+        InconsistentCorrespondencesError,
+        calibrate_from_correspondences,
+        save_calibration,
+    )
 
     try:
-        world, cam = _read_points(points)
-        calib = calibrate_from_correspondences(world, cam, camera=camera)
+        check_output_file(out, field="--out")
+        world, cam, lines = _read_points(points)
+        try:
+            calib = calibrate_from_correspondences(
+                world, cam, camera=camera, max_rms_m=max_rms * 1e-3, labels=lines
+            )
+        except InconsistentCorrespondencesError as e:
+            if not force:
+                raise ConfigError(
+                    f"{e}. Nothing written; fix those points, or raise --max-rms, or pass --force",
+                    source=str(points),
+                ) from None
+            typer.echo(f"warning: {e}; written anyway (--force)", err=True)
+            calib = calibrate_from_correspondences(world, cam, camera=camera)
         save_calibration(out, calib)
     except UnsnapError as e:
         raise _fail(e) from None
@@ -233,7 +267,8 @@ def _parse_pose(text: str) -> np.ndarray:
 _POINT_COLUMNS = ["x_world", "y_world", "z_world", "x_cam", "y_cam", "z_cam"]
 
 
-def _read_points(path: Path) -> tuple[np.ndarray, np.ndarray]:
+def _read_points(path: Path) -> tuple[np.ndarray, np.ndarray, list[str]]:
+    """(world (n, 3), camera (n, 3) [m], each row's "line N" in the file)."""
     src = str(path)
     try:
         with open(path, newline="", encoding="utf-8") as f:
@@ -243,16 +278,20 @@ def _read_points(path: Path) -> tuple[np.ndarray, np.ndarray]:
                 raise ConfigError(
                     f"missing columns {missing}; expected {','.join(_POINT_COLUMNS)}", source=src
                 )
-            rows = []
-            for line, row in enumerate(reader, start=2):
+            rows, lines = [], []
+            for row in reader:
+                line = f"line {reader.line_num}"
                 try:
                     rows.append([float(row[c]) for c in _POINT_COLUMNS])
                 except (TypeError, ValueError):
-                    raise ConfigError("not a number", source=src, field=f"line {line}") from None
+                    raise ConfigError("not a number", source=src, field=line) from None
+                lines.append(line)
     except FileNotFoundError:
         raise ConfigError("file not found", source=src) from None
+    except (OSError, UnicodeDecodeError, csv.Error) as e:
+        raise ConfigError(f"cannot read it as a CSV text file ({e})", source=src) from None
     arr = np.asarray(rows, dtype=float).reshape(-1, 6)
-    return arr[:, :3], arr[:, 3:]
+    return arr[:, :3], arr[:, 3:], lines
 
 
 if __name__ == "__main__":
