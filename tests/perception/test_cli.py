@@ -273,3 +273,27 @@ def test_calibrate_points_out_and_input_problems_are_named(tmp_path):
         )
         assert result.exit_code == 2, result.output
         assert "cannot read it as a CSV text file" in _flat(result.output)
+
+
+@pytest.mark.parametrize(
+    "args",
+    [
+        ["record-camera", "--source", "realsense", "--out", "{blocker}/rec"],
+        ["calibrate", "charuco", "--source", "realsense", "--out", "{blocker}/c.yaml"],
+        ["calibrate", "board-image", "--out", "{blocker}/board.png"],
+    ],
+    ids=["record-camera", "charuco", "board-image"],
+)
+def test_out_under_a_file_is_refused_before_the_camera_opens(tmp_path, monkeypatch, args):
+    def no_camera(*a, **k):
+        raise AssertionError("the camera was opened: --out should have been refused")
+
+    monkeypatch.setattr("unsnap.perception.sources.open_camera", no_camera)
+    blocker = tmp_path / "notes"
+    blocker.write_text("a file")
+    result = runner.invoke(app, [a.format(blocker=blocker) for a in args])
+    assert result.exit_code == 2, result.output
+    flat = _flat(result.output)
+    assert "--out" in flat and "'notes' is a file, not a folder" in flat.replace(
+        str(tmp_path) + "/", ""
+    )

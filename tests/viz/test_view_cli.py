@@ -38,3 +38,9 @@ def test_a_bad_assembly_file_names_it(tmp_path: object, free_port: int) -> None:
     r = CliRunner().invoke(app, ["view", "/nonexistent/unit.yaml", "--port", str(free_port)])
     assert r.exit_code == 2
     assert "/nonexistent/unit.yaml" in r.output
+
+
+def test_an_error_is_printed_verbatim_not_as_markup(tmp_path) -> None:
+    r = CliRunner().invoke(app, ["view", str(tmp_path / "cover[dataset].yaml"), "--no-cell"])
+    assert r.exit_code == 2, r.output
+    assert "cover[dataset].yaml" in "".join(r.output.split())  # rich wraps long paths

@@ -12,7 +12,7 @@ import cv2
 import numpy as np
 import typer
 
-from unsnap.errors import ConfigError, UnsnapError, check_output_file
+from unsnap.errors import ConfigError, UnsnapError, check_output_dir, check_output_file
 from unsnap.geometry.se3 import pose_to_transform, quat_normalize
 from unsnap.perception.charuco import CharucoBoardConfig
 from unsnap.perception.sources import SPEC_HELP
@@ -65,6 +65,7 @@ def record_camera(
     if frames == 0 and seconds == 0:
         raise _fail(ConfigError("give --frames or --seconds (or both)", field="frames"))
     try:
+        check_output_dir(out, field="--out")  # before the camera starts
         cam = open_camera(source, width=width, height=height, fps=fps)
         with cam:
             writer = RecordingWriter(
@@ -174,6 +175,7 @@ def calibrate_charuco(
     from unsnap.perception.sources import open_camera
 
     try:
+        check_output_file(out, field="--out")  # before the camera starts
         board = _board_config(squares_x, squares_y, square_length, marker_length, dictionary)
         T_world_board = _parse_pose(board_pose)
         views: list[BoardObservation] = []
@@ -215,6 +217,7 @@ def board_image(
     from unsnap.perception.charuco import render_board
 
     try:
+        check_output_file(out, field="--out")
         board = _board_config(squares_x, squares_y, square_length, marker_length, dictionary)
     except UnsnapError as e:
         raise _fail(e) from None

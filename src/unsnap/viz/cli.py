@@ -78,7 +78,7 @@ def view(
         asm = load_builtin() if assembly is None else load_assembly(assembly)
         grasps, directions, notes = build_view_content(asm)
     except UnsnapError as e:
-        console.print(f"[red]error:[/] {e}")
+        console.print("[red]error:[/]", e)  # the error as an object: rich reads no markup in it
         raise typer.Exit(2) from None
     model = bodies = None
     if cell:
