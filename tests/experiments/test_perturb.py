@@ -20,7 +20,7 @@ from unsnap.robots.sim.sim import SimCell
 from unsnap.robots.sim.variation import (
     PhysicsVariation,
     apply_to_bodies,
-    apply_to_model,
+    apply_to_cell,
     finger_geom_ids,
     vary_assembly,
 )
@@ -40,8 +40,12 @@ def test_every_draw_lies_in_its_documented_range():
     for seed in range(200):
         v = draw_variation(seed, PARTS)
         assert r.table_friction[0] <= v.table_friction <= r.table_friction[1]
-        assert r.grip_force[0] <= v.grip_force <= r.grip_force[1]
-        for name in ("finger_friction_scale", "beam_stiffness_scale", "undercut_scale"):
+        for name in (
+            "finger_friction_scale",
+            "beam_stiffness_scale",
+            "undercut_scale",
+            "grip_force_scale",
+        ):
             lo, hi = getattr(r, name)
             assert lo <= getattr(v, name) <= hi, name
         assert [p for p, _ in v.mass_scale] == PARTS
@@ -69,11 +73,12 @@ def test_the_variation_moves_the_appliance_rigidly_and_scales_its_masses():
         housing_offset=(0.01, -0.005, math.radians(5.0)),
         table_friction=0.4,
         finger_friction_scale=1.3,
+        grip_force_scale=0.8,
     )
     moved = apply_to_bodies(bodies, v)
     cell0 = SimCell(CellConfig(bodies=bodies, welds=welds))
     cell = SimCell(CellConfig(bodies=moved, welds=welds, table_friction=0.4))
-    apply_to_model(cell.model, v)
+    apply_to_cell(cell, v)
     for b, scale in v.mass_scale:
         i = mujoco.mj_name2id(cell.model, mujoco.mjtObj.mjOBJ_BODY, b)
         assert cell.model.body_mass[i] == pytest.approx(cell0.model.body_mass[i] * scale)
@@ -93,8 +98,17 @@ def test_the_variation_moves_the_appliance_rigidly_and_scales_its_masses():
     pads = finger_geom_ids(cell.model)
     assert len(pads) == 4  # two fingers on each of two grippers
     np.testing.assert_allclose(
-        cell.model.geom_friction[pads, 0], cell0.model.geom_friction[pads, 0] * 1.3
+        cell.model.geom_friction[pads, :2], cell0.model.geom_friction[pads, :2] * 1.3
     )
+    # the grippers press with 0.8 x their setting, and report the setting
+    g = cell.grippers["right"]
+    g.move(0.0, 0.05, 100.0)
+    act = [
+        mujoco.mj_name2id(cell.model, mujoco.mjtObj.mjOBJ_ACTUATOR, f"right/finger_{side}")
+        for side in ("left", "right")
+    ]
+    np.testing.assert_allclose(cell.model.actuator_forcerange[act], [[-80.0, 80.0]] * 2)
+    assert g.read_state().force_limit == 100.0
     table = mujoco.mj_name2id(cell.model, mujoco.mjtObj.mjOBJ_GEOM, "table")
     assert cell.model.geom_friction[table, 0] == pytest.approx(0.4)
 
@@ -121,7 +135,7 @@ def test_the_trial_record_carries_the_drawn_values_in_its_row():
     r.perturbation = v.as_dict()
     row = r.row()
     assert row["perturb.table_friction"] == v.table_friction
-    assert row["perturb.grip_force"] == v.grip_force
+    assert row["perturb.grip_force_scale"] == v.grip_force_scale
     assert row["perturb.mass_scale.front_cover"] == dict(v.mass_scale)["front_cover"]
     assert row["perturb.housing_offset.yaw_rad"] == v.housing_offset[2]
     assert "perturbation" not in row  # the nested dict itself stays in results.json

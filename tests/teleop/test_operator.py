@@ -87,6 +87,7 @@ def test_tracking_noise_has_the_configured_spread():
 
 
 def test_pull_follows_diagonal_arrows_in_order():
+    # A stiff arm: the gripper is where the hand was a moment ago.
     tcp = make_transform(p=(0.2, -0.3, 0.5))
     a1 = Arrow(np.array([0.2, -0.3, 0.5]), np.array([0.0, -1.0, 0.0]), 0.01)
     d2 = np.array([0.0, -math.cos(0.6), math.sin(0.6)])
@@ -96,12 +97,34 @@ def test_pull_follows_diagonal_arrows_in_order():
     for k in range(60):
         obs = op.act(_view(k / 30, Phase.PULL, tcp, arrows=(a1, a2)))
         path.append(obs.T_world_target[:3, 3])
+        tcp = obs.T_world_target.copy()
     path = np.array(path)
     s = np.linalg.norm(path - path[0], axis=1)
     first = path[(s > 1e-4) & (s < 0.009)]
     assert np.allclose(first[:, [0, 2]], [0.2, 0.5], atol=1e-9)  # straight out along -y
-    late = path[-1] - a1.tip
+    late = path[-1] - path[np.argmax(s >= 0.0105)]
     np.testing.assert_allclose(late / np.linalg.norm(late), d2, atol=1e-6)
+
+
+def test_the_hand_keeps_to_an_arrow_until_the_gripper_has_come_its_length():
+    # The hooks hold and the compliant arm has not moved: an operator who watches the
+    # gripper keeps pushing along the first arrow (the force builds in its direction)
+    # rather than turning to the second one.
+    tcp = make_transform(p=(0.2, -0.3, 0.5))
+    d1 = np.array([0.0, -math.cos(0.8), math.sin(0.8)])
+    a1 = Arrow(np.array([0.2, -0.3, 0.5]), d1, 0.01)
+    a2 = Arrow(a1.tip, np.array([0.0, -1.0, 0.0]), 0.05)
+    op = SimulatedOperator(QUIET, seed=4)
+    for k in range(60):  # 2 s at 40 mm/s: the hand is 80 mm out, eight arrow lengths
+        obs = op.act(_view(k / 30, Phase.PULL, tcp, arrows=(a1, a2)))
+    out = obs.T_world_target[:3, 3] - tcp[:3, 3]
+    assert np.linalg.norm(out) > 0.05
+    np.testing.assert_allclose(out / np.linalg.norm(out), d1, atol=1e-9)
+    # once the gripper comes the arrow's length, the hand turns to the next arrow
+    moved = make_transform(p=tcp[:3, 3] + 0.0101 * d1)
+    first = op.act(_view(2.0, Phase.PULL, moved, arrows=(a1, a2))).T_world_target[:3, 3]
+    later = op.act(_view(2.5, Phase.PULL, moved, arrows=(a1, a2))).T_world_target[:3, 3]
+    np.testing.assert_allclose((later - first) / np.linalg.norm(later - first), a2.direction)
 
 
 def test_same_seed_same_behaviour_other_seed_differs():

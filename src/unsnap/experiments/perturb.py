@@ -12,9 +12,9 @@ operator as the unperturbed trial of the same seed). The ranges, and why:
   mass, a thicker or thinner cover moulding;
 - snap-fit beam stiffness x [0.8, 1.2] (Young's modulus of the grade, temperature) and
   undercut x [0.8, 1.2] (moulding tolerance, wear);
-- grip force uniform in [70, 130] N: the upper part of the Hand-E's 20-130 N range, which
-  is what a grasp that must carry a 100 N pull is set to; the Hand-E's force is a current
-  limit whose delivered force varies with the fingers' speed and temperature;
+- the force the grippers deliver x [0.8, 1.2] of their setting (never above the Hand-E's
+  130 N: the sim clips there): the Hand-E's force is a motor-current limit, and what its
+  pads press with varies with speed, temperature and wear;
 - the appliance's start pose: +-10 mm in x and y and +-5 deg of yaw on the table;
 - wrist F/T noise x [1, 2].
 """
@@ -41,7 +41,7 @@ class PerturbationRanges:
     mass_scale: tuple[float, float] = (0.8, 1.2)
     beam_stiffness_scale: tuple[float, float] = (0.8, 1.2)
     undercut_scale: tuple[float, float] = (0.8, 1.2)
-    grip_force: tuple[float, float] = (70.0, 130.0)  # [N]
+    grip_force_scale: tuple[float, float] = (0.8, 1.2)
     offset_xy: float = 0.010  # [m] +- in x and in y
     offset_yaw: float = math.radians(5.0)  # [rad] +-
     ft_noise_scale: tuple[float, float] = (1.0, 2.0)
@@ -64,7 +64,7 @@ def draw_variation(
         mass_scale=tuple((p, u(r.mass_scale)) for p in parts),
         beam_stiffness_scale=u(r.beam_stiffness_scale),
         undercut_scale=u(r.undercut_scale),
-        grip_force=u(r.grip_force),
+        grip_force_scale=u(r.grip_force_scale),
         housing_offset=(
             u((-r.offset_xy, r.offset_xy)),
             u((-r.offset_xy, r.offset_xy)),

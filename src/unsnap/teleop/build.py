@@ -18,7 +18,7 @@ from unsnap.robots.sim.sim import SimCell
 from unsnap.robots.sim.variation import (
     PhysicsVariation,
     apply_to_bodies,
-    apply_to_model,
+    apply_to_cell,
     vary_assembly,
 )
 from unsnap.teleop.affordances import part_affordances
@@ -89,11 +89,9 @@ def build_session(
             ft_noise_std=tuple(s * variation.ft_noise_scale for s in cell_cfg.ft_noise_std),  # type: ignore[arg-type]
         )
         physics_asm = vary_assembly(asm, variation)
-        if variation.grip_force is not None:
-            cfg = replace(cfg, grip_force=variation.grip_force)
     cell = SimCell(cell_cfg)
     if variation is not None:
-        apply_to_model(cell.model, variation)
+        apply_to_cell(cell, variation)
     law: dict = dict(SNAPFIT_LAW if snapfit_law is None else snapfit_law)
     if physics_asm is not asm:
         law["lateral"] = resolve_lateral_modes(asm)

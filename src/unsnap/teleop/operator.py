@@ -156,27 +156,38 @@ class SimulatedOperator:
         )
         assert self._intent is not None
         self._pull = dict(
-            origin=self._intent[:3, 3].copy(),
             R=self._intent[:3, :3].copy(),
             dirs=dirs,
             lengths=lengths,
             speed=speed,
-            s=0.0,
+            s=0.0,  # how far the hand has moved along the pull [m]
+            seg=0,  # the arrow the operator follows now
+            seg_hand=self._intent[:3, 3].copy(),  # the hand where that arrow began
+            seg_s=0.0,  # the hand's travel along it [m]
+            seg_tcp=view.T_world_tcp[view.active_arm][:3, 3].copy(),  # the gripper then
             released_at=None,
         )
 
-    def _pull_point(self, s: float) -> F64:
-        assert self._pull is not None
-        p = self._pull["origin"].copy()
-        left = s
-        dirs, lengths = self._pull["dirs"], self._pull["lengths"]
-        for i, (d, length) in enumerate(zip(dirs, lengths, strict=True)):
-            seg = left if i == len(dirs) - 1 else min(left, length)
-            p = p + seg * d
-            left -= seg
-            if left <= 0:
-                break
-        return p
+    def _advance_pull(self, view: OperatorView, step: float) -> F64:
+        """Move the hand `step` [m] further along the arrow being followed, and the hand
+        position. The operator watches the gripper, not the hand: an arrow is done when the
+        gripper has come its length along it (a compliant arm lags the hand while the hooks
+        hold), and only then does the hand turn to the next arrow."""
+        pull = self._pull
+        assert pull is not None
+        dirs, lengths = pull["dirs"], pull["lengths"]
+        i = pull["seg"]
+        if i < len(dirs) - 1:
+            tcp = view.T_world_tcp[view.active_arm][:3, 3]
+            progress = float((tcp - pull["seg_tcp"]) @ dirs[i])
+            if progress >= lengths[i]:
+                pull["seg_hand"] = pull["seg_hand"] + pull["seg_s"] * dirs[i]
+                pull["seg_tcp"] = tcp.copy()
+                pull["seg"], pull["seg_s"] = i + 1, 0.0
+                i += 1
+        pull["seg_s"] += step
+        pull["s"] += step
+        return pull["seg_hand"] + pull["seg_s"] * dirs[i]
 
     def _update_intent(self, t: float, dt: float, view: OperatorView) -> None:
         c = self.config
@@ -205,15 +216,12 @@ class SimulatedOperator:
                 self._plan_pull(view)
             pull = self._pull
             assert pull is not None
-            total = sum(pull["lengths"])
-            limit = c.max_pull
+            limit = c.max_pull  # keep pulling along the last arrow, up to this far
             if view.part_released:
                 pull["released_at"] = pull["released_at"] or pull["s"]
                 limit = min(limit, pull["released_at"] + c.pull_overshoot)
-            elif pull["s"] > total:
-                limit = c.max_pull  # keep pulling a little further along the last arrow
-            pull["s"] = min(pull["s"] + pull["speed"] * dt, limit)
-            self._intent = make_transform(pull["R"], self._pull_point(pull["s"]))
+            step = max(0.0, min(pull["speed"] * dt, limit - pull["s"]))
+            self._intent = make_transform(pull["R"], self._advance_pull(view, step))
         # grasp and locked phases: the hand stays where it is.
 
     # -- what the tracker reports

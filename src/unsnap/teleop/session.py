@@ -35,6 +35,7 @@ from unsnap.teleop.grasping import Grasp, backed_off, preshape
 from unsnap.teleop.mapping import Clutch
 from unsnap.teleop.monitors import HookTruth, Monitors
 from unsnap.teleop.phases import Failure, Phase, PhaseLog
+from unsnap.teleop.pull_guide import PullGuide
 from unsnap.teleop.recorder import EpisodeRecorder
 from unsnap.teleop.result import SessionResult
 from unsnap.teleop.session_config import SessionConfig
@@ -180,6 +181,9 @@ class Session:
         # wrist force gone (the pull's peak force, and where the pull started).
         self._pull_peak = 0.0
         self._pull_start_p: F64 | None = None
+        # The grasp's orientation the pull keeps (pull_orientation "hold"), else None.
+        self._R_pull: F64 | None = None
+        self._guide: PullGuide | None = None  # the pull along the arrows, once it started
         for name in arm_names:
             st = backend.arms[name].read_state()
             self._meas_kin[name].update(st.q)  # so view() is right before the first tick
@@ -409,6 +413,8 @@ class Session:
             # Tare with the part in the hand: from now on the wrench is the pull alone.
             self._tare(g.arm)
             self._pull_start_p = self._tcp(g.arm)[:3, 3].copy()
+            if c.pull_orientation == "hold":
+                self._R_pull = self.controllers[g.arm].T_world_cmd[:3, :3].copy()
             self.controllers[g.arm].set_mode(ArmMode.HYBRID if c.hybrid else ArmMode.POSITION)
             self._clutch.release()
             self.log.go(now, Phase.PULL, "hybrid" if c.hybrid else "position")
@@ -437,6 +443,25 @@ class Session:
         self._in_reach_since = self._in_reach_index = None
         if self._selector is not None:
             self._selector.reset()
+
+    def _pulling(self) -> bool:
+        return self.phase in (Phase.PULL, Phase.RELEASED, Phase.DONE)
+
+    def _guided(self, arm: str, T_hand: F64) -> F64:
+        """The pulling arm's target from the clutched hand pose: along the arrows (the pull
+        guide) and at the grasp's orientation, as the configuration asks."""
+        c = self.config
+        T = T_hand.copy()
+        if self._R_pull is not None:
+            T[:3, :3] = self._R_pull
+        if c.pull_guide and c.affordance:
+            if self._guide is None:
+                arrows = self._view_arrows or self._arrows_world(c.target_part)
+                if not arrows:
+                    return T
+                self._guide = PullGuide(arrows, T_hand[:3, 3], self._tcp(arm)[:3, 3])
+            T[:3, 3] = self._guide.point(T_hand[:3, 3], self._tcp(arm)[:3, 3], self.t)
+        return T
 
     def _tare(self, arm: str) -> None:
         st = self.backend.arms[arm].read_state()
@@ -574,7 +599,10 @@ class Session:
                 Phase.RELEASED,
                 Phase.DONE,
             ):
-                targets[name] = (T_active, hand.t if T_active is not None else now)
+                T_goal = T_active
+                if T_goal is not None and name == c.disassembly_arm and self._pulling():
+                    T_goal = self._guided(name, T_goal)
+                targets[name] = (T_goal, hand.t if T_goal is not None else now)
             elif name in self._held:
                 targets[name] = (self.controllers[name].T_world_cmd, now)
             else:

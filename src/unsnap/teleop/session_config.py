@@ -73,6 +73,17 @@ class SessionConfig:
     POSITION control with the mount wrench only monitored (the paper's baseline).
     control_period [s]: controller rate (the physics steps at the cell's timestep).
     timeout [s]: the session fails after this much session time.
+    pull_orientation: "hold" (from the grasp on, the pulling arm keeps the grasp's
+    orientation and the hand commands its translation; only the admittance turns the
+    gripper, under the torque the mates put on the part) or "hand" (the hand's orientation
+    too). A hand tracker's orientation jitters by 1-2 deg (sd); passed on to a gripper
+    pinching a part that its snap-fits still hold, it rocks the part between the pads
+    (measured: the pinched lip of the built-in cover tips onto the pads' edges and
+    ratchets round, the "object slipped" failure), while the release directions are
+    translations.
+    pull_guide: with the affordance shown, the pulling arm goes along the arrows and the
+    hand sets only how far (`teleop/pull_guide.py`: the hand's sideways error would push
+    the cover's flanges against the housing's walls and jam it like a drawer).
     """
 
     dual_arm: bool = True
@@ -98,6 +109,8 @@ class SessionConfig:
     monitors: MonitorConfig = field(default_factory=MonitorConfig)
     record_period: float = 0.002  # [s] every control tick: a replay then reproduces the run exactly
     reachable_only: bool = True  # show only candidates the arm's IK can reach
+    pull_orientation: str = "hold"
+    pull_guide: bool = True
 
     def __post_init__(self) -> None:
         check_range(self.control_period, field="control_period", low=1e-4, high=0.05, unit="s")
@@ -105,6 +118,10 @@ class SessionConfig:
         check_range(
             self.grip_force, field="grip_force", low=0.0, low_inclusive=False, high=500.0, unit="N"
         )
+        if self.pull_orientation not in ("hold", "hand"):
+            raise ConfigError(
+                f"{self.pull_orientation!r} is not one of hold, hand", field="pull_orientation"
+            )
         if self.dual_arm and self.fixation_arm == self.disassembly_arm:
             raise ConfigError("the two arms must differ", field="fixation_arm")
 

@@ -275,6 +275,9 @@ class SimGripper(_SimConnection, Gripper):
         self.target_width = self.max_width
         self.speed = self.max_speed
         self.force = self.min_force
+        # What the pads press with, as a factor on the force setting (1: exactly it; a
+        # real Hand-E's force is a current limit and differs). The state reports the setting.
+        self.force_scale = 1.0
         self.setpoint_width = self.max_width
         self._squeeze = 0.0
 
@@ -285,11 +288,12 @@ class SimGripper(_SimConnection, Gripper):
         if r.reason.startswith("non-finite"):
             return r
         self.target_width, self.speed, self.force = r.width, r.speed, r.force
-        self._cell.model.actuator_forcerange[self._act] = [-r.force, r.force]
+        f = min(r.force * self.force_scale, self.max_force)
+        self._cell.model.actuator_forcerange[self._act] = [-f, f]
         # Closing squeezes with the force setting whatever the object's size: the servo aims
         # past the target, so its force saturates at the limit once the fingers are stopped.
         closing = r.width < self.width() - 1e-4
-        self._squeeze = SQUEEZE_MARGIN * r.force / FINGER_KP if closing else 0.0
+        self._squeeze = SQUEEZE_MARGIN * f / FINGER_KP if closing else 0.0
         return r
 
     def width(self) -> float:

@@ -20,6 +20,7 @@ from unsnap.assembly.model import Assembly
 from unsnap.errors import ConfigError, check_range
 from unsnap.geometry.se3 import matrix_to_quat, quat_to_matrix
 from unsnap.robots.sim.cell import BodySpec
+from unsnap.robots.sim.sim import SimCell
 
 
 @dataclass(frozen=True)
@@ -30,7 +31,8 @@ class PhysicsVariation:
         theirs.
     beam_stiffness_scale: factor on every snap-fit beam's Young's modulus (its stiffness).
     undercut_scale: factor on every snap-fit's undercut.
-    grip_force [N]: what the grippers squeeze with (None: the session's setting).
+    grip_force_scale: the force the grippers deliver, as a factor on their force setting
+        (a Hand-E's force is a motor-current limit; what the pads press with differs).
     housing_offset: (dx [m], dy [m], yaw [rad]) of the whole appliance on the table, about
         the world z axis through the table origin.
     ft_noise_scale: factor on the wrist F/T sensors' noise."""
@@ -40,7 +42,7 @@ class PhysicsVariation:
     mass_scale: tuple[tuple[str, float], ...] = ()
     beam_stiffness_scale: float = 1.0
     undercut_scale: float = 1.0
-    grip_force: float | None = None
+    grip_force_scale: float = 1.0
     housing_offset: tuple[float, float, float] = (0.0, 0.0, 0.0)
     ft_noise_scale: float = 1.0
 
@@ -53,10 +55,9 @@ class PhysicsVariation:
             "beam_stiffness_scale",
             "undercut_scale",
             "ft_noise_scale",
+            "grip_force_scale",
         ):
             check_range(getattr(self, name), field=name, low=0.0, low_inclusive=False, high=10.0)
-        if self.grip_force is not None:
-            check_range(self.grip_force, field="grip_force", low=0.0, low_inclusive=False, unit="N")
         if len(self.housing_offset) != 3 or not all(map(math.isfinite, self.housing_offset)):
             raise ConfigError(
                 f"expected (dx, dy, yaw), got {self.housing_offset!r}", field="housing_offset"
@@ -110,12 +111,15 @@ def finger_geom_ids(model: mujoco.MjModel) -> list[int]:
     return ids
 
 
-def apply_to_model(model: mujoco.MjModel, variation: PhysicsVariation) -> None:
-    """Scale the finger pads' sliding friction in a compiled cell, in place."""
-    ids = finger_geom_ids(model)
+def apply_to_cell(cell: SimCell, variation: PhysicsVariation) -> None:
+    """Scale the finger pads' friction (sliding and torsional: both are the pad rubber's
+    coefficient) and the grippers' delivered force in a built cell, in place."""
+    ids = finger_geom_ids(cell.model)
     if not ids:
         raise ConfigError("the cell has no finger pads to vary", field="finger_friction_scale")
-    model.geom_friction[ids, 0] *= variation.finger_friction_scale
+    cell.model.geom_friction[ids, :2] *= variation.finger_friction_scale
+    for g in cell.grippers.values():
+        g.force_scale = variation.grip_force_scale
 
 
 def vary_assembly(assembly: Assembly, variation: PhysicsVariation) -> Assembly:
