@@ -34,9 +34,41 @@ def export(
         list[str] | None,
         typer.Option(
             "--action",
-            help="An action/... series to put in the action vector (repeat; default: all).",
+            help="--action-space raw: an action/... series to put in the action vector "
+            "(repeat; default: all).",
         ),
     ] = None,
+    rate: Annotated[
+        float | None,
+        typer.Option(
+            "--rate",
+            help="Resample to HZ on the recorded timeline (at most the recorded rate): states "
+            "linear, rotations slerp, the gripper command, phase, grip and images held (the "
+            "last sample at or before each output time). Default: the recorded rate.",
+        ),
+    ] = None,
+    action_space: Annotated[
+        str,
+        typer.Option(
+            "--action-space",
+            help="raw (the recorded action/... series), joint (q_cmd + gripper per arm), "
+            "ee_abs (commanded TCP position + 6D rotation, first two columns of R, + gripper: "
+            "10 per arm) or ee_delta (per-step change of position and rotation, world frame, "
+            "rotation as 6D of R(k+1) R(k)^T, + absolute gripper: 10 per arm).",
+        ),
+    ] = "raw",
+    arm: Annotated[
+        list[str] | None,
+        typer.Option("--arm", help="joint/ee_*: an arm to include (repeat; default: all)."),
+    ] = None,
+    normalize: Annotated[
+        bool,
+        typer.Option(
+            "--normalize",
+            help="robomimic: scale actions to [-1, 1] per dimension (min-max over all "
+            "exported demos; scale and offset in stats.json).",
+        ),
+    ] = False,
     only_success: Annotated[
         bool, typer.Option("--only-success", help="Drop episodes whose session failed.")
     ] = False,
@@ -59,15 +91,20 @@ def export(
 ) -> None:
     """Export recorded episodes as an imitation-learning dataset: robomimic's HDF5 layout
     (data/demo_N/obs/..., actions, rewards, dones, states, attributes with rates, units and
-    frames; written with h5py) or a LeRobot dataset (written by the LeRobot environment named in UNSNAP_LEROBOT_PYTHON; docs/lerobot.md).
-    Every input is checked first and the output appears only when complete.
+    frames; written with h5py; per-dimension statistics in stats.json beside it) or a LeRobot
+    dataset (written by the LeRobot environment named in UNSNAP_LEROBOT_PYTHON;
+    docs/lerobot.md). Every input is checked first and the output appears only when complete.
 
     Example: unsnap export runs/*.npz --format robomimic --out datasets/cover
+
+    Example: unsnap export runs/ --rate 20 --action-space ee_delta --arm right --normalize
+    --out datasets/cover20
     """
-    from unsnap.teleop.export import RobomimicOptions, export_episodes
+    from unsnap.teleop.export import ActionSpace, RobomimicOptions, export_episodes
 
     err = Console(stderr=True)
     try:
+        space = ActionSpace(action_space, arms=tuple(arm) if arm else None)
         s = export_episodes(
             episodes,
             out=out,
@@ -76,8 +113,14 @@ def export(
             actions=action or None,
             include_failed=not only_success,
             repo_id=repo_id,
+            rate=rate,
+            action_space=space,
             robomimic=RobomimicOptions(
-                next_obs=next_obs, float32=float32, valid_fraction=valid_fraction, seed=seed
+                next_obs=next_obs,
+                float32=float32,
+                valid_fraction=valid_fraction,
+                seed=seed,
+                normalize=normalize,
             ),
         )
     except UnsnapError as e:

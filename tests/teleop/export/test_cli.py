@@ -46,3 +46,28 @@ def test_bad_input_exits_2_naming_the_file(tmp_path):
     assert not (tmp_path / "ds").exists()
     r = runner.invoke(app, ["export", str(good), "--format", "zarr", "--out", str(tmp_path / "ds")])
     assert r.exit_code == 2 and "unknown format 'zarr'" in r.output
+
+
+def test_rate_action_space_arm_and_normalize(tmp_path):
+    from .episodes import make_smooth_episode
+
+    eps = [make_smooth_episode(tmp_path / "in" / f"e{i}", n=251) for i in range(2)]
+    out = tmp_path / "ds"
+    r = runner.invoke(
+        app,
+        ["export", str(tmp_path / "in"), "--out", str(out), "--rate", "20"]
+        + ["--action-space", "ee_delta", "--arm", "right", "--normalize"],
+    )
+    assert r.exit_code == 0, r.output
+    assert "2 episodes (2 successful), 22 samples" in re.sub(r"\s+", " ", r.output)
+    with h5py.File(out / "demos.hdf5") as f:
+        assert f["data/demo_0/actions"].shape == (11, 10)
+    assert (out / "stats.json").exists() and len(eps) == 2
+    r = runner.invoke(
+        app, ["export", *map(str, eps), "--out", str(tmp_path / "x"), "--rate", "900"]
+    )
+    assert r.exit_code == 2 and "above the recorded 500 Hz" in r.output
+    r = runner.invoke(
+        app, ["export", str(eps[0]), "--out", str(tmp_path / "x"), "--action-space", "polar"]
+    )
+    assert r.exit_code == 2 and "unknown action space 'polar'" in r.output

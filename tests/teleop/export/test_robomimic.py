@@ -43,10 +43,19 @@ def test_values_layout_and_metadata_round_trip(tmp_path, two):
             n = ep.n
             assert g.attrs["num_samples"] == n
             for k, v in ep.series.items():
-                if k.startswith("obs/"):
-                    got = g["obs"][flat_name(k)][()]
-                    assert got.dtype == np.float64
-                    np.testing.assert_array_equal(got, v)  # NaN (lost hand) kept as NaN
+                if k.startswith("obs/") and k != "obs/hand/T_world_target":
+                    if k.rsplit("/", 1)[-1].startswith("T_"):  # (N, 3) + (N, 6)
+                        got = g["obs"][flat_name(k) + "_pos"][()]
+                        np.testing.assert_array_equal(got, v[:, :3, 3])
+                        rot = g["obs"][flat_name(k) + "_rot_6d"][()]
+                        np.testing.assert_array_equal(rot[:, :3], v[:, :3, 0])
+                        np.testing.assert_array_equal(rot[:, 3:], v[:, :3, 1])
+                    else:
+                        got = g["obs"][flat_name(k)][()]
+                        np.testing.assert_array_equal(got, v.reshape(n, -1))  # (N,) -> (N, 1)
+                    assert got.dtype == np.float64 and got.ndim == 2
+            for obs in g["obs"].values():
+                assert obs.ndim == 2 and np.all(np.isfinite(obs[()]))
             acts = g["actions"][()]
             assert acts.shape == (n, layout[-1]["stop"])
             for s in layout:
@@ -54,7 +63,7 @@ def test_values_layout_and_metadata_round_trip(tmp_path, two):
                     acts[:, s["start"] : s["stop"]], ep.series[s["key"]].reshape(n, -1)
                 )
                 np.testing.assert_array_equal(
-                    g["action_dict"][flat_name(s["key"])][()], ep.series[s["key"]]
+                    g["action_dict"][flat_name(s["key"])][()], ep.series[s["key"]].reshape(n, -1)
                 )
             np.testing.assert_array_equal(g["states"][()], ep.series["truth/front_cover/pose"])
             np.testing.assert_array_equal(g["timestamps"][()], ep.series["t"])

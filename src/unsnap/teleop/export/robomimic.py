@@ -1,16 +1,25 @@
-"""Episodes as one robomimic HDF5 file (`demos.hdf5`), written with h5py.
+"""Episodes as one robomimic HDF5 file (`demos.hdf5`), written with h5py, with the
+per-dimension statistics beside it (`stats.json`).
 
-Layout (robomimic's, plus unsnap's extras; N = samples of a demo):
+Layout (robomimic's, plus unsnap's extras; N = samples of a demo at the export's rate):
 
     data/                         attrs: total (samples), env_args (JSON), unsnap (JSON)
       demo_0/                     attrs: num_samples, success, failure, source, meta (JSON)
-        obs/<name>                (N, ...) one per `obs/...` series, name = path with '_'
-                                  (`obs/right/q` -> `right_q` (N, 7) [rad]); camera frames
-                                  (`.../rgb`, `.../image`) as uint8 (N, H, W, C)
+        obs/<name>                (N, k) float, one per low-dimensional `obs/...` series,
+                                  name = path with '_' (`obs/right/q` -> `right_q` (N, 7)
+                                  [rad], `obs/phase` -> `phase` (N, 1)); a 4x4 transform as
+                                  `<name>_pos` (N, 3) [m] + `<name>_rot_6d` (N, 6) (first
+                                  two columns of R); camera frames (`.../rgb`, `.../image`)
+                                  as uint8 (N, H, W, C)
+        obs/<name>_valid          (N, 1) bool for a series that can be missing (the hand's
+                                  target while the hand is lost): false where it was; the
+                                  value there is the last valid one (see observations.py)
         next_obs/<name>           optional: obs shifted by one sample (last one repeated)
-        actions                   (N, A) float: the chosen `action/...` series flattened and
-                                  concatenated in the order of data.attrs action_layout
-        action_dict/<name>        (N, ...) each action series in its own shape
+        actions                   (N, A) float: the action space's components concatenated
+                                  in the order of env_args action_layout; scaled to [-1, 1]
+                                  with --normalize (stats.json says how to undo it)
+        action_dict/<name>        (N, k) each component unscaled (`right_abs_pos`, ...), the
+                                  form robomimic's action_keys/action_config read
         states                    (N, S) float: the `truth/...` series (ground truth, e.g.
                                   part poses position [m] + quaternion wxyz), flattened
         rewards                   (N,) 1.0 at the last sample of a successful demo, else 0
@@ -19,9 +28,15 @@ Layout (robomimic's, plus unsnap's extras; N = samples of a demo):
     mask/<filter>                 demo names (bytes): `success`, and `train`/`valid` when a
                                   validation fraction is asked for
 
-`env_args` carries what a trainer needs without unsnap: rates, units per key, frames, the
-action and state layouts. Its `type` is 0: robomimic knows no unsnap environment, so the file
-is for offline training (rollouts need the unsnap simulator).
+stats.json: {"actions", "states", "obs": {name}} each with count, mean, std, min, max per
+dimension (of the unscaled values, over every sample of every exported demo), and
+"normalization": null or {"method": "min_max", "scale", "offset"} with
+actions = (raw - offset) / scale.
+
+`env_args` carries what a trainer needs without unsnap: rates (exported and recorded), the
+resampling rule, units per key, frames, the action space and the action, state and
+observation layouts. Its `type` is 0: robomimic knows no unsnap environment, so the file is
+for offline training (rollouts need the unsnap simulator).
 """
 
 from __future__ import annotations
@@ -35,26 +50,31 @@ import numpy as np
 
 from unsnap.errors import ConfigError, MissingDependencyError
 from unsnap.teleop.export.inputs import Source
-from unsnap.teleop.export.layout import Layout, concat, flat_name, is_image
+from unsnap.teleop.export.layout import Layout, concat, flat_name
+from unsnap.teleop.export.observations import ObsField, obs_array, obs_fields
+from unsnap.teleop.export.stats import Stats
 
 FILE_NAME = "demos.hdf5"
+STATS_NAME = "stats.json"
 FORMAT = "unsnap-robomimic"
-FORMAT_VERSION = 1
+FORMAT_VERSION = 2
 
 
 @dataclass(frozen=True)
 class RobomimicOptions:
     """next_obs: also write `next_obs/` (only offline-RL algorithms read it).
     float32: store float series as float32 (half the size; the default keeps float64 so a
-    reload gives the recorded values exactly). compression: gzip level 0-9 (0: none).
+    reload gives the exported values exactly). compression: gzip level 0-9 (0: none).
     valid_fraction: share of demos put in `mask/valid` (rest in `mask/train`), chosen by
-    `seed`; 0 writes no train/valid masks."""
+    `seed`; 0 writes no train/valid masks. normalize: scale `actions` to [-1, 1] per
+    dimension from the statistics of all exported demos (min-max; stats.json)."""
 
     next_obs: bool = False
     float32: bool = False
     compression: int = 4
     valid_fraction: float = 0.0
     seed: int = 0
+    normalize: bool = False
 
     def __post_init__(self) -> None:
         if not 0 <= self.compression <= 9:
@@ -73,11 +93,11 @@ def _h5py() -> Any:
     return h5py
 
 
-def _as_stored(key: str, a: np.ndarray, float32: bool) -> np.ndarray:
-    if is_image(key, a.shape[1:]):
+def _as_stored(f: ObsField, a: np.ndarray, float32: bool) -> np.ndarray:
+    if f.part == "image":
         if a.size and (a.min() < 0 or a.max() > 255 or not np.all(a == np.round(a))):
             raise ConfigError(
-                "camera frames must hold integers 0-255 to be stored as uint8", field=key
+                "camera frames must hold integers 0-255 to be stored as uint8", field=f.key
             )
         return a.astype(np.uint8)
     if np.issubdtype(a.dtype, np.floating):
@@ -94,22 +114,31 @@ def _dataset(group: Any, name: str, data: np.ndarray, compression: int) -> None:
     group.create_dataset(name, data=data, **kw)
 
 
-def env_args(sources: list[Source], layout: Layout) -> dict[str, Any]:
+def env_args(sources: list[Source], layout: Layout, fields: list[ObsField]) -> dict[str, Any]:
     meta = sources[0].episode.meta
     period = float(meta.get("period_s", 0.0))
+    recorded = float(meta.get("recorded_period_s", period))
     return {
         "env_name": "unsnap-" + str(meta.get("method", "session")),
         "type": 0,
         "env_kwargs": {
             "sample_period_s": period,
             "sample_rate_hz": 1.0 / period if period > 0 else None,
+            "recorded_rate_hz": 1.0 / recorded if recorded > 0 else None,
+            "resampling": None
+            if recorded == period
+            else "states linear, rotations slerp, gripper command / phase / grip / images "
+            "held (last sample at or before each output time); see unsnap.teleop.export."
+            "resample",
             "control_period_s": meta.get("control_period_s"),
             "units": layout.units,
             "frames": meta.get("frames", ""),
             "arms": meta.get("arms"),
+            "action_space": meta.get("action_space", "raw"),
             "action_layout": [s.as_dict() for s in layout.action_slots()],
             "state_layout": [s.as_dict() for s in layout.state_slots()],
-            "obs": {flat_name(k): k for k in layout.obs_keys},
+            "obs": {f.name: f.key for f in fields},
+            "obs_layout": [f.as_dict() for f in fields],
         },
     }
 
@@ -117,41 +146,61 @@ def env_args(sources: list[Source], layout: Layout) -> dict[str, Any]:
 def write_robomimic(
     sources: list[Source], stage: Path, layout: Layout, options: RobomimicOptions
 ) -> Path:
-    """Write `stage/demos.hdf5`; returns its path."""
+    """Write `stage/demos.hdf5` and `stage/stats.json`; returns the HDF5 file's path."""
     h5py = _h5py()
     stage.mkdir(parents=True)
     path = stage / FILE_NAME
     o = options
     names = [f"demo_{i}" for i in range(len(sources))]
-    args = env_args(sources, layout)
+    fields = obs_fields(sources, layout)
+    args = env_args(sources, layout, fields)
+    ftype = np.float32 if o.float32 else np.float64
+    actions = [concat(s.episode.series, layout.action_slots(), s.n) for s in sources]
+    states = [concat(s.episode.series, layout.state_slots(), s.n) for s in sources]
+    obs = [{f.name: obs_array(s.episode.series, f) for f in fields} for s in sources]
+    action_stats = Stats.of(actions)
+    stats: dict[str, Any] = {
+        "actions": action_stats.as_dict(),
+        "states": Stats.of(states).as_dict(),
+        "obs": {
+            f.name: Stats.of([d[f.name] for d in obs]).as_dict()
+            for f in fields
+            if f.part not in ("image", "valid")
+        },
+        "normalization": None,
+    }
+    if o.normalize:
+        scale, offset = action_stats.scale_offset()
+        stats["normalization"] = {
+            "method": "min_max",
+            "key": "actions",
+            "scale": scale.tolist(),
+            "offset": offset.tolist(),
+            "formula": "actions = (raw - offset) / scale; raw = actions * scale + offset",
+        }
+        actions = [action_stats.normalize(a) for a in actions]
+    args["env_kwargs"]["normalization"] = stats["normalization"]
     with h5py.File(path, "w") as f:
         data = f.create_group("data")
         total = 0
-        for name, src in zip(names, sources, strict=True):
+        for name, src, acts, st, ob in zip(names, sources, actions, states, obs, strict=True):
             ep, n = src.episode, src.n
             g = data.create_group(name)
-            obs = g.create_group("obs")
-            for k in layout.obs_keys:
-                _dataset(obs, flat_name(k), _as_stored(k, ep.series[k], o.float32), o.compression)
+            og = g.create_group("obs")
+            for fl in fields:
+                _dataset(og, fl.name, _as_stored(fl, ob[fl.name], o.float32), o.compression)
             if o.next_obs:
                 nxt = g.create_group("next_obs")
-                for k in layout.obs_keys:
-                    a = ep.series[k]
+                for fl in fields:
+                    a = ob[fl.name]
                     shifted = np.concatenate([a[1:], a[-1:]], axis=0)
-                    _dataset(nxt, flat_name(k), _as_stored(k, shifted, o.float32), o.compression)
-            ftype = np.float32 if o.float32 else np.float64
-            _dataset(
-                g,
-                "actions",
-                concat(ep.series, layout.action_slots(), n).astype(ftype),
-                o.compression,
-            )
+                    _dataset(nxt, fl.name, _as_stored(fl, shifted, o.float32), o.compression)
+            _dataset(g, "actions", acts.astype(ftype), o.compression)
             ad = g.create_group("action_dict")
             for k in layout.action_keys:
-                _dataset(ad, flat_name(k), _as_stored(k, ep.series[k], o.float32), o.compression)
-            _dataset(
-                g, "states", concat(ep.series, layout.state_slots(), n).astype(ftype), o.compression
-            )
+                a = np.asarray(ep.series[k], dtype=np.float64).reshape(n, -1)
+                _dataset(ad, flat_name(k), a.astype(ftype), o.compression)
+            _dataset(g, "states", st.astype(ftype), o.compression)
             rewards = np.zeros(n)
             rewards[-1] = 1.0 if src.success else 0.0
             dones = np.zeros(n, dtype=np.int64)
@@ -174,6 +223,7 @@ def write_robomimic(
                 "version": FORMAT_VERSION,
                 "num_demos": len(sources),
                 "sources": [s.path.name for s in sources],
+                "stats": STATS_NAME,
             }
         )
         mask = f.create_group("mask")
@@ -187,6 +237,7 @@ def write_robomimic(
             train = [nm for nm in names if nm not in valid]
             mask.create_dataset("train", data=np.array(train, dtype="S"))
             mask.create_dataset("valid", data=np.array(valid, dtype="S"))
+    (stage / STATS_NAME).write_text(json.dumps(stats, indent=1))
     return path
 
 
