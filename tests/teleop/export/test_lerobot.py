@@ -320,3 +320,22 @@ def test_real_lerobot_reads_back_what_was_exported(tmp_path):
         pixels = np.rint(images * 255).astype(np.uint8).transpose(0, 2, 3, 1)
         want = np.concatenate([expected_rgb(e.series[key]) for e in eps])
         np.testing.assert_array_equal(pixels, want, err_msg=name)
+
+
+def test_rate_and_action_space_reach_the_lerobot_dataset(tmp_path, stand_in):
+    from unsnap.teleop.export import ActionSpace
+
+    from .episodes import make_smooth_episode
+
+    path = make_smooth_episode(tmp_path / "s", n=251)
+    export_episodes(
+        [path],
+        out=tmp_path / "ds",
+        format="lerobot",
+        rate=20.0,
+        action_space=ActionSpace("ee_abs", arms=("right",)),
+    )
+    ds = stand_in.made[0]
+    assert ds.args["fps"] == 20 and [len(e) for e in ds.episodes] == [11]
+    names = ds.args["features"]["action"]["names"]
+    assert len(names) == 10 and names[0] == "right_abs_pos.0" and names[-1] == "right_gripper.0"
