@@ -139,3 +139,17 @@ def test_the_trial_record_carries_the_drawn_values_in_its_row():
     assert row["perturb.mass_scale.front_cover"] == dict(v.mass_scale)["front_cover"]
     assert row["perturb.housing_offset.yaw_rad"] == v.housing_offset[2]
     assert "perturbation" not in row  # the nested dict itself stays in results.json
+
+
+@pytest.mark.slow
+def test_a_perturbed_trial_records_its_draw_and_the_proposed_method_holds():
+    # Seed 2 draws stiffer, deeper hooks (x1.16 x1.10), a heavier cover (x1.12), weaker
+    # grip (x0.87) and pads (x0.91) and the unit turned 4 deg: before the pull guide and
+    # the held orientation, the cover slipped in the fingers here.
+    from unsnap.experiments.trial import run_trial
+
+    rec = run_trial(TrialSpec(resolve_methods(["proposed"])[0], 2, fiducial=None, perturb=True))
+    v = draw_variation(2, PARTS)
+    assert rec.perturbation == v.as_dict()
+    assert rec.success, (rec.failure, rec.failure_note)
+    assert rec.peak_mount_force_disassembly_N < 0.8 * rec.mount_force_limit_N
