@@ -91,6 +91,14 @@ def demo(
         None,
         help="Record the run as an episode at this path (.npz + .json; written in 1 s chunks while it runs).",
     ),
+    camera_rate: float = typer.Option(
+        0.0,
+        "--camera-rate",
+        min=0.0,
+        max=500.0,
+        help="With --record: also record the cell's camera (128x96 colour + depth) at this "
+        "rate, in Hz (0: off). Rendering costs ~10 ms a frame on the CPU; needs EGL.",
+    ),
     port: int = typer.Option(8080, min=1, max=65535, help="Viewer port (loopback)."),
     linger: float = typer.Option(
         5.0, min=0.0, help="Keep the viewer up this long after the end, in seconds."
@@ -102,19 +110,29 @@ def demo(
     the viewer (unless --headless) shows it live in the browser.
 
     Example: unsnap demo --headless --seed 3
+    Example: unsnap demo --headless --record runs/demo0 --camera-rate 10
     """
     import time
 
-    from unsnap.errors import UnsnapError, check_output_file
+    from unsnap.errors import ConfigError, UnsnapError, check_output_file
     from unsnap.experiments.methods import resolve_methods
     from unsnap.teleop.build import build_session
 
     try:
         if record is not None:  # before the session: a bad path must not fail 20 s in
             check_output_file(record.with_suffix(".npz"), field="--record")
+        elif camera_rate > 0:
+            raise ConfigError(
+                "--camera-rate records into an episode: give --record too", field="--camera-rate"
+            )
         (spec,) = resolve_methods([method])
         cfg = spec.session_config(timeout=timeout)
-        session = build_session(cfg, seed=seed, record=record if record is not None else False)
+        session = build_session(
+            cfg,
+            seed=seed,
+            record=record if record is not None else False,
+            camera_rate=camera_rate,
+        )
     except UnsnapError as e:
         console.print("[red]error:[/]", e)  # the error as an object: rich reads no markup in it
         raise typer.Exit(2) from None

@@ -6,12 +6,14 @@ from __future__ import annotations
 from dataclasses import replace
 from functools import lru_cache
 from pathlib import Path
+from typing import Any
 
 import numpy as np
 
 from unsnap.affordance.directions import resolve_lateral_modes
 from unsnap.assembly.builtin import load_builtin
 from unsnap.assembly.model import Assembly
+from unsnap.errors import ConfigError
 from unsnap.robots.sim.appliance import appliance_for, attach_snapfits
 from unsnap.robots.sim.cell import CellConfig
 from unsnap.robots.sim.sim import SimCell
@@ -49,7 +51,62 @@ EPISODE_UNITS = {
     "obs/hand/grip_closed": "0/1",
     "obs/phase": "index into meta.phases",
     "truth/{part}/pose": "position m + quaternion wxyz",
+    "camera/{cam}/t": "s",
+    "camera/{cam}/rgb": "RGB, uint8",
+    "camera/{cam}/depth": "m along the optical axis (0: no return)",
 }
+
+RECORD_CAMERA = "overview"  # the cell's fixed RGB-D camera
+RECORD_CAMERA_SIZE = (128, 96)  # [px] width, height: ~10x cheaper to render than 640x480
+
+
+class CellCameraFrames:
+    """The cell's simulated RGB-D camera as a recorder's frame source: renders the cell's
+    current state (read only, never stepped) every `period` [s]; the renderer starts at
+    the first frame."""
+
+    def __init__(
+        self,
+        cell: SimCell,
+        *,
+        period: float,
+        camera: str = RECORD_CAMERA,
+        size: tuple[int, int] = RECORD_CAMERA_SIZE,
+        depth: bool = True,
+    ) -> None:
+        from unsnap.perception.sources.simulated import SimulatedCamera
+
+        self.name = camera
+        self.period = period
+        self._camera = SimulatedCamera(
+            cell.model, cell.data, camera, width=size[0], height=size[1], depth=depth
+        )
+
+    def describe(self) -> dict[str, Any]:
+        k = self._camera.intrinsics
+        return {
+            "period_s": self.period,
+            "width": k.width,
+            "height": k.height,
+            "fx_fy_cx_cy": [k.fx, k.fy, k.cx, k.cy],
+            "T_world_cam": self._camera.T_world_cam,  # OpenCV axes; the camera is fixed
+            "depth": self._camera.has_depth,
+        }
+
+    def capture(self) -> dict[str, np.ndarray]:
+        if not self._camera.started:
+            self._camera.start()
+        frame = self._camera.read()
+        if frame is None:
+            raise ConfigError("the simulated camera gave no frame", field="camera")
+        out = {"rgb": frame.color}
+        if frame.depth_m is not None:
+            out["depth"] = frame.depth_m.astype(np.float32)
+        return out
+
+    def close(self) -> None:
+        if self._camera.started:
+            self._camera.stop()
 
 
 @lru_cache(maxsize=4)
@@ -69,13 +126,23 @@ def build_session(
     snapfit_law: dict[str, float] | None = None,
     ground_truth: bool = True,
     variation: PhysicsVariation | None = None,
+    camera_rate: float = 0.0,
 ) -> Session:
     """A session on a fresh simulated cell. The same seed gives the same operator and
     the same sensor noise. Without `ground_truth` the session knows only what hardware
     would tell it (joints, wrist wrenches, grippers; the parts at their start poses, no
     hook states): the snap-fits still act in the physics, unseen. A `variation` changes
     the physics of the cell (friction, masses, hooks, grip force, where the appliance
-    stands, sensor noise); the session and the operator still see the nominal assembly."""
+    stands, sensor noise); the session and the operator still see the nominal assembly.
+    A recorded session with `camera_rate` [Hz] > 0 also records the cell's camera (colour
+    and depth, `RECORD_CAMERA_SIZE`) at that rate; rendering reads the cell, so the
+    session runs exactly as without it."""
+    if camera_rate < 0 or not np.isfinite(camera_rate):
+        raise ConfigError(
+            f"camera rate {camera_rate:g} Hz must be 0 (off) or more", field="camera_rate"
+        )
+    if camera_rate > 0 and record is False:
+        raise ConfigError("a camera rate needs a recording (record=...)", field="camera_rate")
     asm = assembly or load_builtin()
     cfg = config or SessionConfig(fixation_part=_fixation_part(asm), target_part=asm.target)
     bodies, welds = appliance_for(asm)
@@ -120,6 +187,14 @@ def build_session(
             stream_to=stream,
             start_meta={"method": cfg.method, "seed": seed, "assembly": asm.name},
         )
+        if camera_rate > 0:
+            if 1.0 / camera_rate < cfg.record_period - 1e-9:
+                raise ConfigError(
+                    f"camera rate {camera_rate:g} Hz is above the recording's "
+                    f"{1.0 / cfg.record_period:g} Hz",
+                    field="camera_rate",
+                )
+            recorder.frame_sources.append(CellCameraFrames(cell, period=1.0 / camera_rate))
     return Session(
         SimBackend(cell, cfg.control_period, ground_truth=ground_truth),
         op,  # type: ignore[arg-type]

@@ -12,6 +12,12 @@ Keys are `group/name` strings, e.g. `obs/right/q` (7,) [rad], `obs/right/wrench_
 [N, N m], `action/right/q_cmd` (7,) [rad], `obs/hand/T_world_target` (4, 4) (NaN while the
 hand is lost), `truth/cover/pose` (7,) position [m] + quaternion wxyz. The metadata carries
 units per key, the sample rate, the frame conventions and the session's outcome.
+
+Camera frames run on a timeline of their own (a camera renders far slower than the control
+rate): `camera/<cam>/t` (M,) [s], `camera/<cam>/rgb` (M, H, W, 3) uint8 and, with depth,
+`camera/<cam>/depth` (M, H, W) float32 [m] (0: no return), taken by the recorder's
+`frame_sources` at the samples' own instants; meta["cameras"][<cam>] gives the period,
+size and intrinsics. The exporter holds each frame onto its timeline.
 """
 
 from __future__ import annotations
@@ -22,7 +28,7 @@ import shutil
 import tempfile
 from dataclasses import dataclass, field
 from pathlib import Path
-from typing import Any
+from typing import Any, Protocol
 
 import numpy as np
 
@@ -42,16 +48,39 @@ class Episode:
         return len(self.series["t"]) if "t" in self.series else 0
 
 
+CAMERA_GROUP = "camera"
+
+
+class FrameSource(Protocol):
+    """A camera the recorder samples at its own `period` [s]: `capture` returns the frame
+    of the state the session is at now ({"rgb": (H, W, 3) uint8, "depth": (H, W) float32
+    [m]}, always the same keys), never stepping the simulation; `close` frees it."""
+
+    name: str
+    period: float
+
+    def describe(self) -> dict[str, Any]: ...
+
+    def capture(self) -> dict[str, np.ndarray]: ...
+
+    def close(self) -> None: ...
+
+
 @dataclass
 class EpisodeRecorder:
-    """Collects samples at most every `period` [s] of session time; `save` writes them."""
+    """Collects samples at most every `period` [s] of session time; `save` writes them.
+    Each of `frame_sources` is sampled with the sample at most every source's period."""
 
     period: float = 0.02
     units: dict[str, str] = field(default_factory=dict)
     stream_to: Path | None = None
     flush_period: float = 1.0  # [s] of session time between chunk files
     start_meta: dict[str, Any] = field(default_factory=dict)
+    frame_sources: list[FrameSource] = field(default_factory=list)
     _rows: dict[str, list[np.ndarray]] = field(default_factory=dict)
+    _frames: dict[str, list[np.ndarray]] = field(default_factory=dict)
+    _frames_done: dict[str, int] = field(default_factory=dict)  # frames in chunk files, by key
+    _last_frame_t: dict[str, float] = field(default_factory=dict)
     _last_t: float = -1e18
     _flushed: int = 0  # rows already in chunk files
     _chunks: int = 0
@@ -68,8 +97,31 @@ class EpisodeRecorder:
         self._rows.setdefault("t", []).append(np.asarray(t, dtype=float))
         for k, v in sample.items():
             self._rows.setdefault(k, []).append(np.asarray(v, dtype=float))
+        for src in self.frame_sources:
+            if t - self._last_frame_t.get(src.name, -1e18) >= src.period - 1e-9:
+                self.record_frame(src.name, t, src.capture())
         if self.stream_to is not None and t - self._last_flush_t >= self.flush_period:
             self.flush(t)
+
+    def record_frame(self, camera: str, t: float, images: dict[str, np.ndarray]) -> None:
+        """Append one frame of `camera` at time `t` [s] to its own timeline; arrays keep
+        their dtype (uint8 colour stays uint8)."""
+        keys = {f"{CAMERA_GROUP}/{camera}/{k}" for k in images}
+        have = {k for k in self._frames if k.startswith(f"{CAMERA_GROUP}/{camera}/")}
+        if have and keys | {f"{CAMERA_GROUP}/{camera}/t"} != have:
+            raise ConfigError(f"frame keys of camera {camera!r} changed mid-episode", field="frame")
+        self._last_frame_t[camera] = t
+        self._frames.setdefault(f"{CAMERA_GROUP}/{camera}/t", []).append(np.asarray(t, float))
+        for k, v in images.items():
+            self._frames.setdefault(f"{CAMERA_GROUP}/{camera}/{k}", []).append(np.asarray(v))
+
+    def close(self) -> None:
+        """Free the frame sources (their renderers). Safe to call twice."""
+        for src in self.frame_sources:
+            src.close()
+
+    def _cameras_meta(self) -> dict[str, Any]:
+        return {src.name: src.describe() for src in self.frame_sources}
 
     @property
     def parts_dir(self) -> Path | None:
@@ -88,10 +140,15 @@ class EpisodeRecorder:
                 lambda tmp: Path(tmp).write_text(json.dumps(meta, indent=2, default=_json_default)),
             )
         n = len(self._rows.get("t", ()))
+        m = {k: len(v) for k, v in self._frames.items()}
         if n > self._flushed:
             arrays = {
                 k.replace("/", "__"): np.stack(v[self._flushed : n]) for k, v in self._rows.items()
             }
+            for k, v in self._frames.items():
+                done = self._frames_done.get(k, 0)
+                if m[k] > done:
+                    arrays[k.replace("/", "__")] = np.stack(v[done : m[k]])
 
             def write_npz(tmp: str) -> None:
                 with open(tmp, "wb") as f:
@@ -100,10 +157,12 @@ class EpisodeRecorder:
             _atomic_write(d / f"chunk_{self._chunks:06d}.npz", write_npz)
             self._chunks += 1
             self._flushed = n
+            self._frames_done.update(m)
         if t is not None:
             self._last_flush_t = t
 
     def _meta(self, meta: dict[str, Any]) -> dict[str, Any]:
+        cams = self._cameras_meta()
         return {
             "format": FORMAT,
             "version": FORMAT_VERSION,
@@ -111,14 +170,17 @@ class EpisodeRecorder:
             "units": self.units,
             "frames": "world: z up, origin on the table top under the appliance; "
             "quaternions w, x, y, z; T_a_b maps b to a",
+            **({"cameras": cams} if cams else {}),
             **meta,
         }
 
     def episode(self, meta: dict[str, Any]) -> Episode:
         series = {k: np.stack(v) for k, v in self._rows.items()}
+        series.update({k: np.stack(v) for k, v in self._frames.items()})
         return Episode(series, self._meta({"complete": True, **meta}))
 
     def save(self, path: str | Path, meta: dict[str, Any]) -> Path:
+        self.close()
         out = save_episode(self.episode(meta), path)
         d = _parts_dir(Path(path)) if self.stream_to is None else self.parts_dir
         if d is not None and d.exists():

@@ -11,6 +11,7 @@ from dataclasses import dataclass
 from pathlib import Path
 
 from unsnap.errors import ConfigError
+from unsnap.teleop.export import cameras
 from unsnap.teleop.export.action_space import ACTION_SPACES, ActionSpace
 from unsnap.teleop.export.inputs import Source, read_all
 from unsnap.teleop.export.layout import Layout
@@ -107,13 +108,15 @@ def prepare(
     sources: list[Source], *, rate: float | None, action_space: ActionSpace
 ) -> tuple[list[Source], list[str]]:
     """The sources resampled to `rate` and with `action_space`'s action series, and that
-    space's action keys in order ([] for raw: all)."""
+    space's action keys in order ([] for raw: all). Camera frames are held onto the
+    resampled timeline as `obs/<cam>/image` and `obs/<cam>/depth` (see `cameras.py`)."""
     out: list[Source] = []
     keys: list[str] = []
     for s in sources:
-        ep = s.episode
+        ep, frames = cameras.split(s.episode)
         if rate is not None:
             ep = resample(ep, rate, source=str(s.path))
+        ep = cameras.attach(ep, frames)
         ep, keys = action_space.apply(ep, source=str(s.path))
         out.append(Source(s.path, ep))
     return out, keys

@@ -12,6 +12,7 @@ from pathlib import Path
 import numpy as np
 
 from unsnap.errors import ConfigError
+from unsnap.teleop.export.cameras import camera_keys, check_cameras
 from unsnap.teleop.recorder import Episode, load_episode
 
 GROUPS = ("obs", "action", "truth")
@@ -88,7 +89,11 @@ def read_one(path: Path) -> Source:
     n = ep.n
     if n < 1:
         raise ConfigError("episode has no samples", source=src)
+    check_cameras(ep.series, source=src)  # frames run on their own timelines
+    cams = set(camera_keys(ep.series))
     for k, v in ep.series.items():
+        if k in cams:
+            continue
         if v.shape[:1] != (n,):
             raise ConfigError(f"series has {v.shape[0]} samples, 't' has {n}", source=src, field=k)
         if k != "t" and k.split("/", 1)[0] not in GROUPS:

@@ -50,6 +50,11 @@ def is_image(key: str, sample_shape: tuple[int, ...]) -> bool:
     )
 
 
+def is_depth(key: str, sample_shape: tuple[int, ...]) -> bool:
+    """A depth frame: a key ending in `depth` with samples (H, W, 1) [m]."""
+    return key.rsplit("/", 1)[-1] == "depth" and len(sample_shape) == 3 and sample_shape[2] == 1
+
+
 @dataclass(frozen=True)
 class Slot:
     """Where one series lives in a flat vector: `[start, stop)`, its per-sample shape."""

@@ -8,13 +8,14 @@ through rerun-sdk >= 0.24, 0.5+ directly, with Python >= 3.12), unsnap needs num
 process, from files. Where `lerobot` imports in this interpreter, it is used here instead.
 
 Features written (float32, one row per recorded sample at the episode's fixed rate):
-- `observation.state` (D,): every non-image `obs/...` series, flattened and concatenated in
+- `observation.state` (D,): every non-image, non-depth `obs/...` series, flattened and concatenated in
   sorted key order; non-finite values (a lost hand's pose) become 0 and a per-series flag
   `observation.missing.<name>` (1,) is 1 where they were;
 - `observation.images.<name>` (H, W, 3) uint8 for camera frames, as LeRobot's image writer
   takes only 3-channel uint8: a grey frame (H, W, 1) is replicated to 3 equal channels, an
   RGBA frame (H, W, 4) loses its alpha; the feature's `info` says so
-  (`unsnap.recorded_channels`, `unsnap.conversion`);
+  (`unsnap.recorded_channels`, `unsnap.conversion`); a recorded camera's colour is
+  `observation.images.<cam>_image`; its depth frames are left out;
 - `action` (A,): the chosen `action/...` series, flattened and concatenated.
 Element names (`right_q.0`, ...) are in the dataset's `info.json`; the task string is the
 episode's `task` metadata or a description of the fix-and-disassemble session.
@@ -36,7 +37,7 @@ import numpy as np
 from unsnap.errors import ConfigError, MissingDependencyError, UnsnapError
 from unsnap.teleop.export import lerobot_writer
 from unsnap.teleop.export.inputs import Source
-from unsnap.teleop.export.layout import Layout, concat, flat_name, is_image, slots
+from unsnap.teleop.export.layout import Layout, concat, flat_name, is_depth, is_image, slots
 from unsnap.teleop.export.lerobot_writer import Plan, PlanEpisode
 
 DEFAULT_TASK = "fix the housing with one arm, then pull the front cover off along the arrows"
@@ -147,7 +148,12 @@ def features(
     sources: list[Source], layout: Layout
 ) -> tuple[dict[str, Any], list[str], list[str], list[str]]:
     """(features, state keys, image keys, keys with missing values)."""
-    state_keys = [k for k in layout.obs_keys if not is_image(k, layout.shapes[k])]
+    # Depth frames are not exported to LeRobot (its image features are 3-channel uint8).
+    state_keys = [
+        k
+        for k in layout.obs_keys
+        if not is_image(k, layout.shapes[k]) and not is_depth(k, layout.shapes[k])
+    ]
     image_keys = [k for k in layout.obs_keys if is_image(k, layout.shapes[k])]
     missing = [
         k for k in state_keys if any(not np.all(np.isfinite(s.episode.series[k])) for s in sources)

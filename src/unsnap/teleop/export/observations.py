@@ -1,6 +1,6 @@
 """Observations as a trainer's encoders take them: every low-dimensional observation (N, k),
 a 4x4 transform as position (N, 3) + 6D rotation (N, 6), camera frames (N, H, W, C) uint8,
-and no NaN: a series that can be missing (the hand's target while the tracker has lost the
+depth frames (N, H, W, 1) float32 [m], and no NaN: a series that can be missing (the hand's target while the tracker has lost the
 hand, or any series with a non-finite sample) gets a boolean `<name>_valid` (N, 1), and its
 missing samples hold the last valid value (before the first valid one: the first valid one;
 never valid: zeros), so a normaliser never meets a NaN and the signal never jumps."""
@@ -14,7 +14,7 @@ import numpy as np
 
 from unsnap.errors import ConfigError
 from unsnap.teleop.export.inputs import Source
-from unsnap.teleop.export.layout import Layout, flat_name, is_image
+from unsnap.teleop.export.layout import Layout, flat_name, is_depth, is_image
 from unsnap.teleop.export.rotations import rot6d_from_matrix
 
 NULLABLE = ("obs/hand/T_world_target",)  # masked even in a demo where it was never lost
@@ -23,7 +23,7 @@ NULLABLE = ("obs/hand/T_world_target",)  # masked even in a demo where it was ne
 @dataclass(frozen=True)
 class ObsField:
     """One exported observation: `name` under obs/, from series `key`, per-sample `shape`.
-    part: 'all', 'pos' or 'rot_6d' (of a transform), 'valid' (the mask) or 'image'."""
+    part: 'all', 'pos' or 'rot_6d' (of a transform), 'valid' (the mask), 'image' or 'depth'."""
 
     name: str
     key: str
@@ -52,6 +52,9 @@ def obs_fields(sources: list[Source], layout: Layout) -> list[ObsField]:
         shape, name, unit = layout.shapes[k], flat_name(k), layout.units.get(k, "")
         if is_image(k, shape):
             out.append(ObsField(name, k, shape, "image", unit))
+            continue
+        if is_depth(k, shape):
+            out.append(ObsField(name, k, shape, "depth", unit or "m"))
             continue
         if _is_transform(k, shape):
             out.append(ObsField(f"{name}_pos", k, (3,), "pos", "m"))
@@ -95,6 +98,8 @@ def obs_array(series: dict[str, np.ndarray], f: ObsField) -> np.ndarray:
     n = len(a)
     if f.part == "image":
         return a
+    if f.part == "depth":
+        return np.asarray(a, dtype=np.float32)
     if f.part == "valid":
         return valid_rows(a)[:, None]
     a = fill_missing(np.asarray(a, dtype=np.float64))

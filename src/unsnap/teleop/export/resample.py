@@ -20,7 +20,7 @@ from __future__ import annotations
 import numpy as np
 
 from unsnap.errors import ConfigError
-from unsnap.teleop.export.layout import is_image
+from unsnap.teleop.export.layout import is_depth, is_image
 from unsnap.teleop.export.rotations import slerp_matrices, slerp_quats
 from unsnap.teleop.recorder import Episode
 
@@ -31,7 +31,12 @@ _TOL = 1e-9  # [s] an output time this close after a recorded one counts as at i
 def how(key: str, sample_shape: tuple[int, ...], dtype: np.dtype) -> str:
     """'held', 'transform', 'pose' or 'linear': how `resample` carries the series."""
     leaf = key.rsplit("/", 1)[-1]
-    if leaf in HELD_LEAVES or dtype == np.bool_ or is_image(key, sample_shape):
+    if (
+        leaf in HELD_LEAVES
+        or dtype == np.bool_
+        or is_image(key, sample_shape)
+        or is_depth(key, sample_shape)
+    ):
         return "held"
     if leaf.startswith("T_") and sample_shape == (4, 4):
         return "transform"

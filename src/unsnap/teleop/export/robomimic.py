@@ -10,7 +10,10 @@ Layout (robomimic's, plus unsnap's extras; N = samples of a demo at the export's
                                   [rad], `obs/phase` -> `phase` (N, 1)); a 4x4 transform as
                                   `<name>_pos` (N, 3) [m] + `<name>_rot_6d` (N, 6) (first
                                   two columns of R); camera frames (`.../rgb`, `.../image`)
-                                  as uint8 (N, H, W, C)
+                                  as uint8 (N, H, W, C): a recorded camera <cam>
+                                  (`unsnap demo --camera-rate`) as `<cam>_image` (N, H, W,
+                                  3) uint8 and `<cam>_depth` (N, H, W, 1) float32 [m] (0:
+                                  no return), each sample the last frame at or before it
         obs/<name>_valid          (N, 1) bool for a series that can be missing (the hand's
                                   target while the hand is lost): false where it was; the
                                   value there is the last valid one (see observations.py)
@@ -100,6 +103,8 @@ def _as_stored(f: ObsField, a: np.ndarray, float32: bool) -> np.ndarray:
                 "camera frames must hold integers 0-255 to be stored as uint8", field=f.key
             )
         return a.astype(np.uint8)
+    if f.part == "depth":
+        return a.astype(np.float32)
     if np.issubdtype(a.dtype, np.floating):
         return a.astype(np.float32 if float32 else np.float64)
     return a
@@ -139,6 +144,7 @@ def env_args(sources: list[Source], layout: Layout, fields: list[ObsField]) -> d
             "state_layout": [s.as_dict() for s in layout.state_slots()],
             "obs": {f.name: f.key for f in fields},
             "obs_layout": [f.as_dict() for f in fields],
+            "cameras": meta.get("cameras"),
         },
     }
 
@@ -165,7 +171,7 @@ def write_robomimic(
         "obs": {
             f.name: Stats.of([d[f.name] for d in obs]).as_dict()
             for f in fields
-            if f.part not in ("image", "valid")
+            if f.part not in ("image", "depth", "valid")
         },
         "normalization": None,
     }
