@@ -22,7 +22,7 @@ from rich.progress import (
 )
 from rich.table import Table
 
-from unsnap.errors import UnsnapError
+from unsnap.errors import UnsnapError, check_output_dir
 
 if TYPE_CHECKING:
     from unsnap.experiments.trial import TrialRecord
@@ -102,8 +102,9 @@ def experiment(
             fiducial=fid,
             perturb=perturb,
         )
+        check_output_dir(out, field="--out")  # before the trials, not after them
     except UnsnapError as e:
-        err.print(f"[red]error:[/red] {e}")
+        err.print("[red]error:[/red]", e)  # as an object: rich reads no markup in it
         raise typer.Exit(code=2) from None
     command = " ".join(
         [
@@ -148,7 +149,7 @@ def experiment(
         try:
             result = run_and_write(config, out, command=command, on_result=on_result)
         except UnsnapError as e:
-            err.print(f"[red]error:[/red] {e}")
+            err.print("[red]error:[/red]", e)  # as an object: rich reads no markup in it
             raise typer.Exit(code=2) from None
 
     table = Table(title=f"{n} trials in {time.perf_counter() - t0:.0f} s")

@@ -17,7 +17,7 @@ import typer
 from rich.console import Console
 from rich.table import Table
 
-from unsnap.errors import ConfigError, UnsnapError
+from unsnap.errors import ConfigError, UnsnapError, check_output_file
 
 if TYPE_CHECKING:
     from unsnap.teleop.transport.config import LinkConfig
@@ -61,7 +61,7 @@ def _link(
 
 
 def _fail(console: Console, e: Exception, code: int) -> typer.Exit:
-    console.print(f"[red]error:[/red] {e}")
+    console.print("[red]error:[/red]", e)  # as an object: rich reads no markup in it
     return typer.Exit(code=code)
 
 
@@ -198,6 +198,11 @@ def controller(
     try:
         link = _link(listen, connect, namespace, connect_timeout)
         fresh = FreshnessConfig(max_age=max_age, max_lag=max_lag)
+        # before the session: a bad destination must not fail after the whole run
+        if record is not None:
+            check_output_file(record.with_suffix(".npz"), field="--record")
+        if json_out is not None:
+            check_output_file(json_out, field="--json")
     except ConfigError as e:
         raise _fail(err, e, EXIT_USAGE) from None
     try:
@@ -215,7 +220,7 @@ def controller(
         session = _build_session(remote, seed=seed, timeout=timeout, record=record is not None)
         remote.feed.state_period = 1.0 / state_rate
         remote.feed.attach(session.cell)
-        session.on_tick = _LinkWatch(remote, lost_timeout)
+        session.on_tick = _LinkWatch(remote, lost_timeout, err)
         err.print(f"controller (seed {seed}) {link.describe()}; waiting for the operator")
         result = session.run()
         _announce_end(remote, session)
@@ -252,13 +257,23 @@ def _build_session(remote: Any, *, seed: int, timeout: float, record: bool) -> A
     return session
 
 
-class _LinkWatch:
-    """Per session tick: copy the link's losses and recoveries into the session's notes, and
-    stop the session (e-stop: every arm holds) once the operator is gone `lost_timeout` (s)."""
+def _event_text(kind: str, reason: str) -> str:
+    """'lost: hand commands answer views that are too old', or the reason alone when it
+    already says the kind ('hand-command stream lost', not 'lost hand-command stream lost')."""
+    if not reason:
+        return kind
+    return reason if kind in reason.split() else f"{kind}: {reason}"
 
-    def __init__(self, remote: Any, lost_timeout: float):
+
+class _LinkWatch:
+    """Per session tick: print the link's losses and recoveries when they happen and copy
+    them into the session's notes; stop the session (e-stop: every arm holds) once the
+    operator is gone `lost_timeout` (s)."""
+
+    def __init__(self, remote: Any, lost_timeout: float, console: Console | None = None):
         self.remote = remote
         self.lost_timeout = lost_timeout
+        self.console = console
         self._seen = 0
         self._lost_at: float | None = None
 
@@ -266,14 +281,20 @@ class _LinkWatch:
         events = self.remote.events
         for e in events[self._seen :]:
             what = f"operator link {e.kind}" + (f": {e.reason}" if e.reason else "")
-            session.notes.append(f"t={e.t:.3f} s, phase {session.phase.value}: {what}")
+            line = f"t={e.t:.3f} s, phase {session.phase.value}: {what}"
+            session.notes.append(line)
+            if self.console is not None:
+                self.console.print(line, markup=False, highlight=False)
             self._lost_at = e.t if e.kind == "lost" else None
         self._seen = len(events)
         if self._lost_at is not None and session.t - self._lost_at > self.lost_timeout:
-            session.notes.append(
-                f"t={session.t:.3f} s: operator gone for {self.lost_timeout:g} s; session stopped "
-                "with the robot holding"
+            line = (
+                f"t={session.t:.3f} s: operator gone for {self.lost_timeout:g} s; session "
+                "stopped with the robot holding"
             )
+            session.notes.append(line)
+            if self.console is not None:
+                self.console.print(line, markup=False, highlight=False)
             session.estop()
             self._lost_at = None
 
@@ -307,7 +328,7 @@ def _print_report(report: dict[str, Any]) -> None:
     )
     t.add_row("held for a stale link [s]", f"{link['held_for_stale_s']:.2f}")
     for e in link["events"]:
-        t.add_row(f"  link t={e['t']:.2f} s", f"{e['kind']} {e['reason']}")
+        t.add_row(f"  link t={e['t']:.2f} s", _event_text(e["kind"], e["reason"]))
     if "episode" in report:
         t.add_row("episode", report["episode"])
     console.print(t)

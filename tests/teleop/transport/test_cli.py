@@ -58,3 +58,91 @@ def test_controller_without_an_operator_gives_up_and_writes_nothing(tmp_path):
     assert r.exit_code == 3, r.output
     assert "no operator sent hand commands" in _flat(r.output)
     assert list(tmp_path.iterdir()) == []
+
+
+def _no_bus(*args, **kwargs):
+    raise AssertionError("the link was opened before the arguments were checked")
+
+
+def test_an_error_with_brackets_comes_out_whole(monkeypatch):
+    """Rich would read '[zenoh]' in an install hint as markup and drop it."""
+    from unsnap.errors import MissingDependencyError
+    from unsnap.teleop.transport import bus
+
+    def missing(*args, **kwargs):
+        raise MissingDependencyError("eclipse-zenoh", "zenoh", "The teleoperation link")
+
+    monkeypatch.setattr(bus, "ZenohBus", missing)
+    for cmd in ("operator", "controller"):
+        r = runner.invoke(app, [cmd], env={"COLUMNS": "200"})
+        assert r.exit_code == 3, r.output
+        assert "pip install 'unsnap[zenoh]'" in _flat(r.output), r.output
+        assert "Traceback" not in r.output
+
+
+@pytest.mark.parametrize("flag", ["--record", "--json"])
+def test_controller_checks_its_destinations_before_the_link(tmp_path, monkeypatch, flag):
+    from unsnap.teleop.transport import bus
+
+    monkeypatch.setattr(bus, "ZenohBus", _no_bus)
+    (tmp_path / "file").write_text("not a folder")
+    dest = tmp_path / "file" / "ep0"
+    r = runner.invoke(app, ["controller", flag, str(dest)], env={"COLUMNS": "200"})
+    assert r.exit_code == 2, r.output
+    out = _flat(r.output)
+    assert f"{flag}: cannot write" in out and "is a file, not a folder" in out, r.output
+    assert "Traceback" not in r.output
+
+
+class _Remote:
+    def __init__(self):
+        self.events = []
+
+
+class _Session:
+    def __init__(self):
+        from unsnap.teleop.phases import Phase
+
+        self.t = 0.0
+        self.phase = Phase.PULL
+        self.notes = []
+        self.stopped = False
+
+    def estop(self):
+        self.stopped = True
+
+
+def test_the_controller_prints_a_loss_and_a_resume_when_they_happen():
+    from io import StringIO
+
+    from rich.console import Console
+
+    from unsnap.teleop.transport.freshness import HoldReason, LinkEvent
+    from unsnap.teleop.transport_cli import _LinkWatch
+
+    buf = StringIO()
+    remote, session = _Remote(), _Session()
+    watch = _LinkWatch(remote, 3.0, Console(file=buf, width=200))
+    remote.events.append(LinkEvent(1.0, "lost", HoldReason.LOST.value, 0.3))
+    session.t = 1.0
+    watch(session)
+    assert "t=1.000 s, phase pull: operator link lost: hand-command stream lost" in buf.getvalue()
+    remote.events.append(LinkEvent(2.0, "resumed"))
+    session.t = 2.0
+    watch(session)
+    assert "operator link resumed" in buf.getvalue() and not session.stopped
+    remote.events.append(LinkEvent(2.5, "lost", HoldReason.LOST.value, 0.3))
+    session.t = 5.6
+    watch(session)
+    assert session.stopped and "operator gone for 3 s" in buf.getvalue()
+    assert session.notes == buf.getvalue().splitlines()
+
+
+def test_the_link_table_says_lost_once():
+    from unsnap.teleop.transport_cli import _event_text
+
+    assert _event_text("lost", "hand-command stream lost") == "hand-command stream lost"
+    assert _event_text("lost", "hand commands answer views that are too old") == (
+        "lost: hand commands answer views that are too old"
+    )
+    assert _event_text("resumed", "") == "resumed"
