@@ -189,6 +189,87 @@ def demo(
 
 
 @app.command()
+def collect(
+    episodes: int = typer.Option(8, min=1, help="Number of demonstrations to record."),
+    out: Path = typer.Option(
+        ..., "--out", "-o", help="Folder for the episodes (must not exist or be empty)."
+    ),
+    seed: int = typer.Option(0, min=0, help="First seed; episodes use seed, seed+1, ..."),
+    method: str = typer.Option("proposed", help="proposed, comparison, baseline (as demo)."),
+    timeout: float = typer.Option(
+        30.0, min=0.1, max=600.0, help="Give up a session after this much simulated time [s]."
+    ),
+    camera_rate: float = typer.Option(
+        0.0,
+        "--camera-rate",
+        min=0.0,
+        max=500.0,
+        help="Also record the cell's camera at this rate, in Hz (0: off; needs EGL).",
+    ),
+    perturb: bool = typer.Option(
+        False,
+        "--perturb",
+        help="Draw each episode's physics from its seed (as `unsnap experiment --perturb`).",
+    ),
+    executor: str = typer.Option(
+        "local", help="local (worker processes) or ray (needs `pip install ray`)."
+    ),
+    workers: int = typer.Option(2, min=1, help="local: worker processes (1: in this process)."),
+    address: str | None = typer.Option(
+        None, help="ray: the cluster to join (default: start a local Ray instance)."
+    ),
+) -> None:
+    """Record many seeded simulated demonstrations into one folder that `unsnap export`
+    reads. The same seeds give the same episodes, bit for bit, with either executor.
+
+    Example: unsnap collect --episodes 8 --out runs/demos
+
+    Example: unsnap collect --episodes 100 --perturb --executor ray --out runs/demos
+    """
+    from unsnap.errors import ConfigError, UnsnapError, check_output_dir
+    from unsnap.experiments.collect import collect as run_collect
+    from unsnap.experiments.collect import episode_specs, import_ray
+    from unsnap.experiments.methods import resolve_methods
+
+    try:
+        check_output_dir(out, field="--out")
+        if out.exists() and any(out.iterdir()):
+            raise ConfigError(f"{str(out)!r} is not empty", field="--out")
+        resolve_methods([method])  # a bad name fails now, not in a worker
+        if executor == "ray":
+            import_ray()
+        specs = episode_specs(
+            episodes,
+            seed=seed,
+            method=method,
+            timeout=timeout,
+            camera_rate=camera_rate,
+            perturb=perturb,
+        )
+    except UnsnapError as e:
+        console.print("[red]error:[/]", e)
+        raise typer.Exit(2) from None
+    done = []
+
+    def on_saved(spec: Any, path: Path, ep: Any) -> None:
+        ok = bool(ep.meta.get("success", False))
+        done.append(ok)
+        console.print(
+            f"[{len(done)}/{len(specs)}] seed {spec.seed}: {'success' if ok else 'failed'}, "
+            f"{ep.n} samples -> {path}"
+        )
+
+    try:
+        run_collect(
+            specs, out, executor=executor, workers=workers, address=address, on_saved=on_saved
+        )
+    except UnsnapError as e:
+        console.print("[red]error:[/]", e)
+        raise typer.Exit(2) from None
+    console.print(f"{len(done)} episodes ({sum(done)} successful) in {out}")
+
+
+@app.command()
 def cell(
     seed: int = typer.Option(0, min=0, help="Seed of the sensor noise (0 or more)."),
 ) -> None:

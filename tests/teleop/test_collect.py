@@ -1,0 +1,168 @@
+"""`unsnap collect`: seeded demonstrations on local workers and on Ray give the same
+episodes, and `unsnap export` reads them."""
+
+import sys
+import textwrap
+
+import h5py
+import numpy as np
+import pytest
+from typer.testing import CliRunner
+
+from unsnap.cli import _mount_subapps, app
+from unsnap.teleop.recorder import load_episode
+
+runner = CliRunner()
+
+# A stand-in for the parts of Ray's API that `collect` uses, as Ray documents them:
+# ray.init(address=None) connects to a cluster or starts a local one, ray.remote(f) (or
+# @ray.remote(max_retries=...)) makes a remote function whose .remote(*args) returns an
+# ObjectRef at once, ray.get(ref | [refs]) blocks for the values, ray.shutdown()
+# disconnects. The tasks run in spawned processes, so arguments and results must pickle
+# as they must on Ray.
+RAY_STANDIN = textwrap.dedent(
+    """
+    import multiprocessing as mp
+    from concurrent.futures import ProcessPoolExecutor
+
+    calls = []
+    _pool = None
+
+    class ObjectRef:
+        def __init__(self, future):
+            self._future = future
+
+    class RemoteFunction:
+        def __init__(self, fn, options):
+            self._fn = fn
+            self.options = options
+
+        def remote(self, *args, **kwargs):
+            if _pool is None:
+                raise RuntimeError("ray.init() was not called")
+            calls.append(("remote", self._fn.__name__))
+            return ObjectRef(_pool.submit(self._fn, *args, **kwargs))
+
+    def init(address=None, **kwargs):
+        global _pool
+        calls.append(("init", address))
+        _pool = ProcessPoolExecutor(2, mp_context=mp.get_context("spawn"))
+
+    def remote(*args, **options):
+        if len(args) == 1 and callable(args[0]) and not options:
+            return RemoteFunction(args[0], {})
+        return lambda fn: RemoteFunction(fn, options)
+
+    def get(refs):
+        if isinstance(refs, list):
+            return [r._future.result() for r in refs]
+        return refs._future.result()
+
+    def shutdown():
+        global _pool
+        calls.append(("shutdown",))
+        if _pool is not None:
+            _pool.shutdown()
+            _pool = None
+    """
+)
+
+SHORT = ["--episodes", "2", "--seed", "3", "--timeout", "0.4"]
+
+
+@pytest.fixture
+def ray_standin(tmp_path, monkeypatch):
+    """The stand-in `ray` on sys.path (its tasks' spawned processes need only unsnap).
+
+    Follows the Ray docs read for it: the Core API index
+    https://docs.ray.io/en/latest/ray-core/api/core.html (ray.init, ray.remote, ray.get,
+    ray.shutdown), https://docs.ray.io/en/master/core/api/doc/ray.remote.html (ray.remote
+    on a function, or with options such as max_retries) and
+    https://docs.ray.io/en/latest/ray-core/api/doc/ray.shutdown.html (disconnects; stops
+    what ray.init started)."""
+    d = tmp_path / "standin"
+    d.mkdir()
+    (d / "ray.py").write_text(RAY_STANDIN)
+    monkeypatch.syspath_prepend(str(d))
+    monkeypatch.delitem(sys.modules, "ray", raising=False)
+    yield d
+    sys.modules.pop("ray", None)
+
+
+def _series(folder):
+    files = sorted(folder.glob("*.npz"))
+    return {f.name: load_episode(f) for f in files}
+
+
+@pytest.mark.slow
+def test_local_and_ray_give_identical_episodes_that_export_reads(tmp_path, ray_standin):
+    local, remote = tmp_path / "local", tmp_path / "ray"
+    r = runner.invoke(app, ["collect", *SHORT, "--workers", "2", "--out", str(local)])
+    assert r.exit_code == 0, r.output
+    r = runner.invoke(app, ["collect", *SHORT, "--executor", "ray", "--out", str(remote)])
+    assert r.exit_code == 0, r.output
+    import ray  # the stand-in, as collect imported it
+
+    assert ray.calls[0] == ("init", None) and ray.calls[-1] == ("shutdown",)
+    assert [c for c in ray.calls if c[0] == "remote"] == [("remote", "record_episode")] * 2
+
+    a, b = _series(local), _series(remote)
+    assert list(a) == list(b) == ["episode_000003.npz", "episode_000004.npz"]
+    for name in a:
+        ea, eb = a[name], b[name]
+        assert ea.meta == eb.meta
+        assert ea.n > 100
+        assert sorted(ea.series) == sorted(eb.series)
+        for k in ea.series:
+            assert ea.series[k].dtype == eb.series[k].dtype, k
+            assert ea.series[k].tobytes() == eb.series[k].tobytes(), k
+    assert [a[n].meta["seed"] for n in a] == [3, 4]
+    # different seeds are different sessions (the wrist sensors' noise differs)
+    (wrench, *_) = [k for k in a["episode_000003.npz"].series if k.endswith("/wrench_world")]
+    assert not np.array_equal(
+        a["episode_000003.npz"].series[wrench], a["episode_000004.npz"].series[wrench]
+    )
+
+    _mount_subapps()
+    ds = tmp_path / "dataset"
+    r = runner.invoke(app, ["export", str(remote), "--out", str(ds)])
+    assert r.exit_code == 0, r.output
+    with h5py.File(ds / "demos.hdf5", "r") as f:
+        demos = sorted(f["data"])
+        assert len(demos) == 2
+        assert [f["data"][d].attrs["num_samples"] for d in demos] == [a[n].n for n in a]
+
+
+def test_ray_missing_exits_2_naming_pip_install_ray(tmp_path, monkeypatch):
+    monkeypatch.setitem(sys.modules, "ray", None)  # import ray -> ModuleNotFoundError
+    out = tmp_path / "demos"
+    r = runner.invoke(app, ["collect", *SHORT, "--executor", "ray", "--out", str(out)])
+    assert r.exit_code == 2, r.output
+    assert "pip install ray" in " ".join(r.output.split())
+    assert not out.exists()
+
+
+@pytest.mark.parametrize(
+    ("args", "says"),
+    [
+        (["--executor", "dask"], "unknown executor"),
+        (["--method", "nope"], "nope"),
+    ],
+)
+def test_bad_options_exit_2_before_any_session(tmp_path, args, says):
+    r = runner.invoke(app, ["collect", *SHORT, *args, "--out", str(tmp_path / "o")])
+    assert r.exit_code == 2, r.output
+    assert says in r.output
+
+
+def test_refuses_a_non_empty_out(tmp_path):
+    (tmp_path / "old.npz").write_bytes(b"")
+    r = runner.invoke(app, ["collect", *SHORT, "--out", str(tmp_path)])
+    assert r.exit_code == 2, r.output
+    assert "not empty" in r.output
+
+
+def test_help_has_an_example():
+    r = runner.invoke(app, ["collect", "--help"])
+    assert r.exit_code == 0, r.output
+    assert "Example: unsnap collect" in r.output
