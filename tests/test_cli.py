@@ -23,6 +23,7 @@ COMMANDS = (
     "record-camera",
     "experiment",
     "teleop",
+    "collect",
 )
 
 
