@@ -12,6 +12,8 @@ import typer
 from rich.console import Console
 from rich.table import Table
 
+from unsnap.console import print_error
+
 app = typer.Typer(
     name="unsnap",
     help="Affordance-guided, dual-arm teleoperated disassembly of snap-fit parts.",
@@ -134,7 +136,7 @@ def demo(
             camera_rate=camera_rate,
         )
     except UnsnapError as e:
-        console.print("[red]error:[/]", e)  # the error as an object: rich reads no markup in it
+        print_error(console, e)
         raise typer.Exit(2) from None
     viewer = None
     if not headless:
@@ -247,7 +249,7 @@ def collect(
             perturb=perturb,
         )
     except UnsnapError as e:
-        console.print("[red]error:[/]", e)
+        print_error(console, e)
         raise typer.Exit(2) from None
     done = []
 
@@ -264,7 +266,7 @@ def collect(
             specs, out, executor=executor, workers=workers, address=address, on_saved=on_saved
         )
     except UnsnapError as e:
-        console.print("[red]error:[/]", e)
+        print_error(console, e)
         raise typer.Exit(2) from None
     console.print(f"{len(done)} episodes ({sum(done)} successful) in {out}")
 

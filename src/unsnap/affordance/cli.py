@@ -11,6 +11,7 @@ import typer
 from rich.console import Console
 from rich.table import Table
 
+from unsnap.console import print_error
 from unsnap.errors import ConfigError, UnsnapError, check_output_file
 
 app = typer.Typer(
@@ -63,7 +64,7 @@ def directions(
             )
         report = estimate_directions(asm, part)
     except UnsnapError as e:
-        err.print("[red]error:[/red]", e)  # the error as an object: rich reads no markup in it
+        print_error(err, e)
         raise typer.Exit(code=2) from None
 
     table = Table(title=f"snap-fits of {report.part!r} in {report.assembly!r}")

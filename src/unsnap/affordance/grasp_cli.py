@@ -13,6 +13,7 @@ import typer
 from rich.console import Console
 from rich.table import Table
 
+from unsnap.console import print_error
 from unsnap.errors import ConfigError, UnsnapError, check_output_file
 
 console = Console()
@@ -195,10 +196,10 @@ def grasps(
             use_cache=not no_cache,
         )
     except UnsnapError as e:
-        console.print("[red]error:[/]", e)  # the error as an object: rich reads no markup in it
+        print_error(console, e)
         raise typer.Exit(2) from None
     except KeyError as e:
-        console.print("[red]error:[/]", e.args[0] if e.args else e)
+        print_error(console, e.args[0] if e.args else e)
         raise typer.Exit(2) from None
 
     counts = gs.meta.get("counts", {})
@@ -249,7 +250,7 @@ def grasps(
         try:
             frac, trials = hold_fraction(mesh, gs, top=physics, allow_convex_hull=convex_hull)
         except UnsnapError as e:
-            console.print("[red]error:[/]", e)
+            print_error(console, e)
             raise typer.Exit(2) from None
         worst = max((tr.slip_position for tr in trials), default=math.nan)
         console.print(

@@ -22,6 +22,7 @@ from rich.progress import (
 )
 from rich.table import Table
 
+from unsnap.console import print_error
 from unsnap.errors import UnsnapError, check_output_dir
 
 if TYPE_CHECKING:
@@ -104,7 +105,7 @@ def experiment(
         )
         check_output_dir(out, field="--out")  # before the trials, not after them
     except UnsnapError as e:
-        err.print("[red]error:[/red]", e)  # as an object: rich reads no markup in it
+        print_error(err, e)
         raise typer.Exit(code=2) from None
     command = " ".join(
         [
@@ -149,7 +150,7 @@ def experiment(
         try:
             result = run_and_write(config, out, command=command, on_result=on_result)
         except UnsnapError as e:
-            err.print("[red]error:[/red]", e)  # as an object: rich reads no markup in it
+            print_error(err, e)
             raise typer.Exit(code=2) from None
 
     table = Table(title=f"{n} trials in {time.perf_counter() - t0:.0f} s")

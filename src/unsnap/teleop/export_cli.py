@@ -10,6 +10,7 @@ from typing import Annotated
 import typer
 from rich.console import Console
 
+from unsnap.console import print_error
 from unsnap.errors import UnsnapError
 
 
@@ -124,7 +125,7 @@ def export(
             ),
         )
     except UnsnapError as e:
-        err.print("[red]error:[/red]", e)  # not in an f-string: rich would eat "[dataset]"
+        print_error(err, e)
         raise typer.Exit(code=2) from None
     Console().print(
         f"wrote {s.format} dataset {s.out}: {s.episodes} episodes ({s.successes} successful), "

@@ -17,6 +17,7 @@ import typer
 from rich.console import Console
 from rich.table import Table
 
+from unsnap.console import print_error
 from unsnap.errors import ConfigError, UnsnapError, check_output_file
 
 if TYPE_CHECKING:
@@ -61,7 +62,7 @@ def _link(
 
 
 def _fail(console: Console, e: Exception, code: int) -> typer.Exit:
-    console.print("[red]error:[/red]", e)  # as an object: rich reads no markup in it
+    print_error(console, e)
     return typer.Exit(code=code)
 
 

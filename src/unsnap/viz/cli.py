@@ -10,6 +10,8 @@ from typing import Annotated, Any
 import typer
 from rich.console import Console
 
+from unsnap.console import print_error
+
 console = Console()
 
 
@@ -78,7 +80,7 @@ def view(
         asm = load_builtin() if assembly is None else load_assembly(assembly)
         grasps, directions, notes = build_view_content(asm)
     except UnsnapError as e:
-        console.print("[red]error:[/]", e)  # the error as an object: rich reads no markup in it
+        print_error(console, e)
         raise typer.Exit(2) from None
     model = bodies = None
     if cell:
