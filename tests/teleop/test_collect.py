@@ -74,12 +74,11 @@ SHORT = ["--episodes", "2", "--seed", "3", "--timeout", "0.4"]
 def ray_standin(tmp_path, monkeypatch):
     """The stand-in `ray` on sys.path (its tasks' spawned processes need only unsnap).
 
-    Follows the Ray docs read for it: the Core API index
-    https://docs.ray.io/en/latest/ray-core/api/core.html (ray.init, ray.remote, ray.get,
-    ray.shutdown), https://docs.ray.io/en/master/core/api/doc/ray.remote.html (ray.remote
-    on a function, or with options such as max_retries) and
-    https://docs.ray.io/en/latest/ray-core/api/doc/ray.shutdown.html (disconnects; stops
-    what ray.init started)."""
+    Follows the Ray documentation read for it (docs.ray.io, not fetched by anything here):
+    the Ray Core API index, ray-core/api/core (ray.init, ray.remote, ray.get,
+    ray.shutdown); core/api/doc/ray.remote (on a function, or with options such as
+    max_retries); ray-core/api/doc/ray.shutdown (disconnects; stops what ray.init
+    started)."""
     d = tmp_path / "standin"
     d.mkdir()
     (d / "ray.py").write_text(RAY_STANDIN)

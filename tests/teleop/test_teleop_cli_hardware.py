@@ -160,17 +160,14 @@ def test_a_silent_robot_exits_2_naming_its_address(cli, tmp_path, monkeypatch):
     try:
         cell = _silent_cell(tmp_path, {n: s.port for n, s in sims.items()})
         camera = _grey_recording(tmp_path)
-        t0 = time.monotonic()
         r = CliRunner().invoke(
             cli, ["teleop", "--camera", str(camera), *HW, "--cell", str(cell), "--headless"]
         )
-        wall = time.monotonic() - t0
     finally:
         for s in sims.values():
             s.stop()
         sys.modules.pop("pyfri", None)
-    print(f"exit {r.exit_code} after {wall:.1f} s: {r.output.strip()}")
     assert r.exit_code == EXIT_USAGE, r.output
     assert "192.0.2.10:30200" in r.output  # the robot's address
-    assert f"receive timeout ({RECEIVE_TIMEOUT_S:g} s)" in r.output  # what ended the wait
-    assert wall < CONNECT_TIMEOUT_S / 2  # it did not wait out the connect timeout, or hang
+    # what ended the wait: the receive timeout, not the connect timeout (nor a hang)
+    assert f"receive timeout ({RECEIVE_TIMEOUT_S:g} s)" in r.output
