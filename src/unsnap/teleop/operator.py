@@ -33,6 +33,7 @@ from unsnap.geometry.se3 import (
     rotvec_to_matrix,
 )
 from unsnap.teleop.phases import Phase
+from unsnap.teleop.pull_guide import ArrowChain
 from unsnap.teleop.trajectory import MinJerkReach
 from unsnap.teleop.view import Arrow, Candidate, HandCommand, OperatorView
 
@@ -157,14 +158,11 @@ class SimulatedOperator:
         assert self._intent is not None
         self._pull = dict(
             R=self._intent[:3, :3].copy(),
-            dirs=dirs,
-            lengths=lengths,
             speed=speed,
             s=0.0,  # how far the hand has moved along the pull [m]
-            seg=0,  # the arrow the operator follows now
-            seg_hand=self._intent[:3, 3].copy(),  # the hand where that arrow began
+            chain=ArrowChain(dirs, lengths, view.T_world_tcp[view.active_arm][:3, 3]),
+            seg_hand=self._intent[:3, 3].copy(),  # the hand where this arrow began
             seg_s=0.0,  # the hand's travel along it [m]
-            seg_tcp=view.T_world_tcp[view.active_arm][:3, 3].copy(),  # the gripper then
             released_at=None,
         )
 
@@ -175,19 +173,14 @@ class SimulatedOperator:
         hold), and only then does the hand turn to the next arrow."""
         pull = self._pull
         assert pull is not None
-        dirs, lengths = pull["dirs"], pull["lengths"]
-        i = pull["seg"]
-        if i < len(dirs) - 1:
-            tcp = view.T_world_tcp[view.active_arm][:3, 3]
-            progress = float((tcp - pull["seg_tcp"]) @ dirs[i])
-            if progress >= lengths[i]:
-                pull["seg_hand"] = pull["seg_hand"] + pull["seg_s"] * dirs[i]
-                pull["seg_tcp"] = tcp.copy()
-                pull["seg"], pull["seg_s"] = i + 1, 0.0
-                i += 1
+        chain: ArrowChain = pull["chain"]
+        d = chain.direction
+        if chain.advance(view.T_world_tcp[view.active_arm][:3, 3]):
+            pull["seg_hand"] = pull["seg_hand"] + pull["seg_s"] * d
+            pull["seg_s"] = 0.0
         pull["seg_s"] += step
         pull["s"] += step
-        return pull["seg_hand"] + pull["seg_s"] * dirs[i]
+        return pull["seg_hand"] + pull["seg_s"] * chain.direction
 
     def _update_intent(self, t: float, dt: float, view: OperatorView) -> None:
         c = self.config

@@ -38,6 +38,38 @@ from unsnap.geometry.se3 import F64
 from unsnap.teleop.view import Arrow
 
 
+class ArrowChain:
+    """Which arrow of a chain is being followed: the next one is taken up once the gripper
+    has come the current one's length along it (the last goes on for ever). directions:
+    unit (3,) vectors, lengths [m], p_tcp [m]: the gripper where the first arrow begins.
+    The operator model and the pull guide follow arrows by this one rule."""
+
+    def __init__(self, directions: Sequence[F64], lengths: Sequence[float], p_tcp: F64):
+        if not directions or len(directions) != len(lengths):
+            raise ValueError("an arrow chain needs one length per direction, at least one")
+        self.directions = [np.asarray(d, dtype=float) for d in directions]
+        self.lengths = [float(x) for x in lengths]
+        self.index = 0
+        self._tcp0 = np.asarray(p_tcp, dtype=float).copy()  # gripper when this arrow began
+
+    @property
+    def direction(self) -> F64:
+        """(3,) the arrow being followed."""
+        return self.directions[self.index]
+
+    def advance(self, p_tcp: F64) -> bool:
+        """Take up the next arrow if the gripper, now at `p_tcp`, has come the current one's
+        length along it; True when it did."""
+        i = self.index
+        if i == len(self.directions) - 1:
+            return False
+        if float((np.asarray(p_tcp) - self._tcp0) @ self.directions[i]) < self.lengths[i]:
+            return False
+        self._tcp0 = np.asarray(p_tcp, dtype=float).copy()
+        self.index = i + 1
+        return True
+
+
 class PullGuide:
     """arrows: the part's arrows in the world at the pull's start, in order (each (3,)
     direction a unit vector); p_hand [m]: the hand's (clutched) position then; p_tcp [m]:
@@ -56,12 +88,9 @@ class PullGuide:
     ):
         if not arrows:
             raise ValueError("a pull guide needs at least one arrow")
-        self.directions = [np.asarray(a.direction, dtype=float) for a in arrows]
-        self.lengths = [float(a.length) for a in arrows]
-        self.index = 0
+        self.chain = ArrowChain([a.direction for a in arrows], [a.length for a in arrows], p_tcp)
         self._hand0 = np.asarray(p_hand, dtype=float).copy()  # hand when this arrow began
         self._point0 = self._hand0.copy()  # the guided point when this arrow began
-        self._tcp0 = np.asarray(p_tcp, dtype=float).copy()  # gripper when this arrow began
         self._last = self._point0.copy()
         self.jump, self.settle, self.gap = jump, settle, gap
         self._t_last: float | None = None
@@ -87,15 +116,16 @@ class PullGuide:
             self.glitches -= 1
         self._away = None
         self._accepted = p_hand.copy()
-        d = self.directions[self.index]
-        last = self.index == len(self.directions) - 1
-        if not last and float((np.asarray(p_tcp) - self._tcp0) @ d) >= self.lengths[self.index]:
-            # Take up the next arrow from here: the hand's motion counts from now on.
+        if self.chain.advance(p_tcp):
+            # The next arrow from here: the hand's motion counts from now on.
             self._point0 = self._last.copy()
-            self._hand0 = np.asarray(p_hand, dtype=float).copy()
-            self._tcp0 = np.asarray(p_tcp, dtype=float).copy()
-            self.index += 1
-            d = self.directions[self.index]
-        s = max(0.0, float((np.asarray(p_hand, dtype=float) - self._hand0) @ d))
+            self._hand0 = p_hand.copy()
+        d = self.chain.direction
+        s = max(0.0, float((p_hand - self._hand0) @ d))
         self._last = self._point0 + s * d
         return self._last.copy()
+
+    @property
+    def index(self) -> int:
+        """Which arrow is being followed (0: the first)."""
+        return self.chain.index

@@ -454,13 +454,15 @@ class Session:
         T = T_hand.copy()
         if self._R_pull is not None:
             T[:3, :3] = self._R_pull
-        if c.pull_guide and c.affordance:
-            if self._guide is None:
-                arrows = self._view_arrows or self._arrows_world(c.target_part)
-                if not arrows:
-                    return T
-                self._guide = PullGuide(arrows, T_hand[:3, 3], self._tcp(arm)[:3, 3])
-            T[:3, 3] = self._guide.point(T_hand[:3, 3], self._tcp(arm)[:3, 3], self.t)
+        if not (c.pull_guide and c.affordance):
+            return T
+        p_tcp = self._tcp(arm)[:3, 3]
+        if self._guide is None:
+            arrows = self._view_arrows or self._arrows_world(c.target_part)
+            if not arrows:
+                return T
+            self._guide = PullGuide(arrows, T_hand[:3, 3], p_tcp)
+        T[:3, 3] = self._guide.point(T_hand[:3, 3], p_tcp, self.t)
         return T
 
     def _tare(self, arm: str) -> None:

@@ -18,7 +18,7 @@ import numpy as np
 
 from unsnap.assembly.model import Assembly
 from unsnap.errors import ConfigError, check_range
-from unsnap.geometry.se3 import matrix_to_quat, quat_to_matrix
+from unsnap.geometry.se3 import pose_to_transform, transform_to_pose
 from unsnap.robots.sim.cell import BodySpec
 from unsnap.robots.sim.sim import SimCell
 
@@ -85,16 +85,12 @@ def apply_to_bodies(
     scale = dict(variation.mass_scale)
     out = []
     for b in bodies:
-        T = np.eye(4)
-        T[:3, :3] = quat_to_matrix(np.asarray(b.quat, dtype=float))
-        T[:3, 3] = b.pos
-        T = T_off @ T
-        q = matrix_to_quat(T[:3, :3])
+        p, q = transform_to_pose(T_off @ pose_to_transform(b.pos, b.quat))
         out.append(
             replace(
                 b,
                 mass=b.mass * scale.get(b.name, 1.0),
-                pos=(float(T[0, 3]), float(T[1, 3]), float(T[2, 3])),
+                pos=(float(p[0]), float(p[1]), float(p[2])),
                 quat=(float(q[0]), float(q[1]), float(q[2]), float(q[3])),
             )
         )
