@@ -182,7 +182,8 @@ def controller(
 ) -> None:
     """Run the robot side: the simulated cell and the session, driven by the hand commands of
     a remote `unsnap operator`. The robot holds whenever the hand stream is stale or lost and
-    follows again when it returns; the report lists every loss.
+    follows again when it returns; each loss, resume and phase is printed when it happens,
+    and a stream gone for --lost-timeout ends the session as operator_lost.
 
     With no endpoint given it listens on tcp/0.0.0.0:7447.
 
@@ -267,36 +268,46 @@ def _event_text(kind: str, reason: str) -> str:
 
 
 class _LinkWatch:
-    """Per session tick: print the link's losses and recoveries when they happen and copy
-    them into the session's notes; stop the session (e-stop: every arm holds) once the
-    operator is gone `lost_timeout` (s)."""
+    """Per session tick: print the link's losses and recoveries, and each phase the session
+    enters, when they happen (one line each, with the session time) and copy them into the
+    session's notes; end the session as OPERATOR_LOST (every arm holds) once the operator
+    is gone `lost_timeout` (s of session time)."""
 
     def __init__(self, remote: Any, lost_timeout: float, console: Console | None = None):
         self.remote = remote
         self.lost_timeout = lost_timeout
         self.console = console
         self._seen = 0
+        self._phases = 0
         self._lost_at: float | None = None
 
+    def _say(self, session: Any, line: str, *, note: bool = True) -> None:
+        if note:
+            session.notes.append(line)
+        if self.console is not None:
+            self.console.print(line, markup=False, highlight=False)
+
     def __call__(self, session: Any) -> None:
+        for tr in session.log.transitions[self._phases :]:
+            # (printed only: the transitions are in the report already)
+            note = f" ({tr.note})" if tr.note else ""
+            self._say(session, f"t={tr.t:.3f} s: phase {tr.dst.value}{note}", note=False)
+        self._phases = len(session.log.transitions)
         events = self.remote.events
         for e in events[self._seen :]:
             what = f"operator link {e.kind}" + (f": {e.reason}" if e.reason else "")
-            line = f"t={e.t:.3f} s, phase {session.phase.value}: {what}"
-            session.notes.append(line)
-            if self.console is not None:
-                self.console.print(line, markup=False, highlight=False)
+            self._say(session, f"t={e.t:.3f} s, phase {session.phase.value}: {what}")
             self._lost_at = e.t if e.kind == "lost" else None
         self._seen = len(events)
         if self._lost_at is not None and session.t - self._lost_at > self.lost_timeout:
-            line = (
-                f"t={session.t:.3f} s: operator gone for {self.lost_timeout:g} s; session "
-                "stopped with the robot holding"
+            from unsnap.teleop.phases import Failure
+
+            why = (
+                f"operator gone for {self.lost_timeout:g} s (since t={self._lost_at:.3f} s); "
+                "session stopped with the robot holding"
             )
-            session.notes.append(line)
-            if self.console is not None:
-                self.console.print(line, markup=False, highlight=False)
-            session.estop()
+            self._say(session, f"t={session.t:.3f} s: {why}")
+            session.abort(Failure.OPERATOR_LOST, why)
             self._lost_at = None
 
 

@@ -100,16 +100,24 @@ class _Remote:
 
 
 class _Session:
+    """What `_LinkWatch` reads of a session: its time, phase log and notes; `abort`."""
+
     def __init__(self):
-        from unsnap.teleop.phases import Phase
+        from unsnap.teleop.phases import Phase, PhaseLog
 
         self.t = 0.0
-        self.phase = Phase.PULL
+        self.log = PhaseLog(Phase.DISASSEMBLY_GRASP)
+        self.log.go(0.5, Phase.PULL, "hybrid")
         self.notes = []
-        self.stopped = False
+        self.aborted = None
 
-    def estop(self):
-        self.stopped = True
+    @property
+    def phase(self):
+        return self.log.phase
+
+    def abort(self, reason, note=""):
+        self.aborted = (reason, note)
+        self.log.fail(self.t, reason, note)
 
 
 def test_the_controller_prints_a_loss_and_a_resume_when_they_happen():
@@ -117,6 +125,7 @@ def test_the_controller_prints_a_loss_and_a_resume_when_they_happen():
 
     from rich.console import Console
 
+    from unsnap.teleop.phases import Failure
     from unsnap.teleop.transport.freshness import HoldReason, LinkEvent
     from unsnap.teleop.transport_cli import _LinkWatch
 
@@ -126,16 +135,29 @@ def test_the_controller_prints_a_loss_and_a_resume_when_they_happen():
     remote.events.append(LinkEvent(1.0, "lost", HoldReason.LOST.value, 0.3))
     session.t = 1.0
     watch(session)
-    assert "t=1.000 s, phase pull: operator link lost: hand-command stream lost" in buf.getvalue()
+    lines = buf.getvalue().splitlines()
+    assert lines == [
+        "t=0.500 s: phase pull (hybrid)",
+        "t=1.000 s, phase pull: operator link lost: hand-command stream lost",
+    ]
     remote.events.append(LinkEvent(2.0, "resumed"))
     session.t = 2.0
     watch(session)
-    assert "operator link resumed" in buf.getvalue() and not session.stopped
+    assert buf.getvalue().splitlines()[-1] == "t=2.000 s, phase pull: operator link resumed"
+    assert session.aborted is None
     remote.events.append(LinkEvent(2.5, "lost", HoldReason.LOST.value, 0.3))
+    session.t = 5.4  # 2.9 s after the loss: not yet
+    watch(session)
+    assert session.aborted is None
     session.t = 5.6
     watch(session)
-    assert session.stopped and "operator gone for 3 s" in buf.getvalue()
-    assert session.notes == buf.getvalue().splitlines()
+    # Gone for --lost-timeout: the session ends as operator_lost, not as an e-stop.
+    assert session.aborted is not None and session.aborted[0] is Failure.OPERATOR_LOST
+    assert session.log.failure is Failure.OPERATOR_LOST
+    assert "operator gone for 3 s (since t=2.500 s)" in session.aborted[1]
+    assert buf.getvalue().splitlines()[-1].startswith("t=5.600 s: operator gone for 3 s")
+    # The notes hold the link lines (the phases are in the report's transitions already).
+    assert session.notes == buf.getvalue().splitlines()[1:]
 
 
 def test_the_link_table_says_lost_once():
