@@ -45,6 +45,7 @@ Status = Literal[
     "ok",
     "no_hand",
     "wrong_hand",
+    "no_depth",
     "too_few_keypoints",
     "frame_keypoints_missing",
     "implausible_scale",
@@ -52,6 +53,20 @@ Status = Literal[
     "outlier",
     "pnp_failed",
 ]
+
+STATUS_TEXT: dict[Status, str] = {
+    "ok": "hand pose",
+    "no_hand": "no hand in view",
+    "wrong_hand": "only the other hand in view",
+    "no_depth": "no depth at the hand (zero, NaN or out of the sensor's range)",
+    "too_few_keypoints": "too few keypoints with depth",
+    "frame_keypoints_missing": "no depth at the wrist, index or thumb base",
+    "implausible_scale": "implausible hand size (the depth is not the hand's)",
+    "degenerate": "degenerate hand frame (keypoints in a line)",
+    "outlier": "moved implausibly fast (outlier)",
+    "pnp_failed": "no pose from the colour image (PnP failed)",
+}
+"""What each status means, in words, for reports."""
 
 PALM_BONES = ((WRIST, INDEX_MCP), (WRIST, MIDDLE_MCP), (WRIST, PINKY_MCP), (INDEX_MCP, PINKY_MCP))
 """Nearly rigid palm distances used to check the hand's measured size."""
@@ -281,6 +296,8 @@ class HandTracker(ClosesOnExit):
             return self._no_pose(track, "pnp_failed")
         pts, valid, source = lifted
         n_valid = int(valid.sum())
+        if source == "rgbd" and n_valid == 0:
+            return self._no_pose(track, "no_depth")
         if n_valid < cfg.min_keypoints:
             return self._no_pose(track, "too_few_keypoints")
         if not (valid[WRIST] and valid[INDEX_MCP] and valid[self._thumb_base]):

@@ -16,7 +16,7 @@ import logging
 import math
 import threading
 import time
-from collections import deque
+from collections import Counter, deque
 from collections.abc import Callable
 from dataclasses import dataclass
 from pathlib import Path
@@ -146,6 +146,7 @@ class CameraOperator:
         self._ended = threading.Event()
         self.error: BaseException | None = None
         self.frames = 0
+        self._statuses: Counter[Status] = Counter()  # frames per tracker status
         self.timeouts = 0  # camera reads that timed out, in all
         self._stalled = False  # the last camera read timed out: the newest pose is stale
         self._progress = threading.Condition()  # notified on each frame, timeout and the end
@@ -226,6 +227,18 @@ class CameraOperator:
         """True while the last camera read timed out (the hand counts as stale)."""
         return self._stalled
 
+    def status_counts(self) -> dict[Status, int]:
+        """Frames tracked so far per tracker status, most frequent first: ``ok`` counts the
+        frames that gave a hand pose, the others why a frame gave none."""
+        with self._progress:
+            return dict(self._statuses.most_common())
+
+    @property
+    def pose_frames(self) -> int:
+        """Frames tracked so far that gave a hand pose."""
+        with self._progress:
+            return self._statuses["ok"]
+
     @property
     def snapshot(self) -> CameraSnapshot | None:
         """The newest tracked frame (None before the first)."""
@@ -256,6 +269,7 @@ class CameraOperator:
                     self._latest = self._snapshot(result, frame.color, t_read, seq)
                     self._stalled = False
                     self.frames = seq
+                    self._statuses[result.status] += 1
                     self._progress.notify_all()
         except Exception as e:
             # A live camera disconnected or timed out too often (HardwareError), or a bug:

@@ -28,13 +28,15 @@ from unsnap.teleop.phases import Failure, Phase
 
 if TYPE_CHECKING:  # heavy (MuJoCo, MediaPipe's deps): imported when the command runs
     from unsnap.perception.camera import CameraSource
+    from unsnap.perception.hand_tracker import Status
     from unsnap.teleop.camera_operator import CameraOperator
     from unsnap.teleop.hardware import HardwareCell
     from unsnap.teleop.session import Session, SessionResult
 
 EXIT_SUCCESS = 0
 EXIT_FAILED = 1  # the session ran and failed (timeout, e-stop, overload, stream lost, ...)
-EXIT_USAGE = 2  # bad option, camera, calibration or cell file unusable, backend not available
+EXIT_USAGE = 2  # bad option, camera, calibration or cell file unusable, backend not available,
+# or a camera none of whose frames gave a hand pose (the input, not the session, failed)
 
 FIRST_FRAME_TIMEOUT_S = 15.0
 """Give up when the camera delivers no tracked frame this long after starting [s]."""
@@ -122,6 +124,23 @@ def camera_session_viewer(session: Session, viewer: Any, operator: CameraOperato
     return CameraSessionViewer(session, viewer)
 
 
+def no_pose_reasons(counts: dict[Status, int]) -> str:
+    """Why frames gave no hand pose, by count, most frequent first: "12 no hand in view,
+    3 moved implausibly fast (outlier)"; empty when every frame gave one."""
+    from unsnap.perception.hand_tracker import STATUS_TEXT
+
+    ranked = sorted(((n, s) for s, n in counts.items() if s != "ok" and n > 0), reverse=True)
+    return ", ".join(f"{n} {STATUS_TEXT[s]}" for n, s in ranked)
+
+
+def tracking_summary(frames: int, counts: dict[Status, int]) -> str:
+    """How many of `frames` gave a hand pose and, by count, why the others gave none:
+    "60 frames: 0 gave a hand pose; no pose: 60 no hand in view"."""
+    text = f"{frames} frames: {counts.get('ok', 0)} gave a hand pose"
+    reasons = no_pose_reasons(counts)
+    return f"{text}; no pose: {reasons}" if reasons else text
+
+
 def _report(result: SessionResult, operator: CameraOperator, echo: Callable[[str], None]) -> None:
     verdict = "SUCCESS" if result.success else "FAILED"
     speed = result.duration / max(result.wall_time, 1e-9)
@@ -136,6 +155,7 @@ def _report(result: SessionResult, operator: CameraOperator, echo: Callable[[str
     proc = sorted(operator.process_seconds)
     med = f"{proc[len(proc) // 2] * 1000:.1f} ms" if proc else "n/a"
     echo(f"camera: {operator.frames} frames tracked, {med} per frame (median)")
+    echo(f"hand: {tracking_summary(operator.frames, operator.status_counts())}")
     for arm, f in result.peak_mount_force.items():
         echo(f"peak mount force, {arm}: {f:.1f} N")
 
@@ -228,7 +248,8 @@ def teleop(
 
     Exit status: 0 the part came off; 1 the session failed (timeout, e-stop,
     overload, camera stream ended); 2 a usage error (option, camera, calibration,
-    cell file, missing pyFRI).
+    cell file, missing pyFRI), or no camera frame gave a hand pose (the report
+    counts the reasons: no hand in view, no depth at the hand, ...).
 
     Example: unsnap teleop --camera orbbec --calibration calib/camera.yaml
 
@@ -281,7 +302,12 @@ def teleop(
             raise fail(f"camera {camera!r}: {e}") from None
         if not operator.wait_first_frame(FIRST_FRAME_TIMEOUT_S):
             why = f": {operator.error}" if operator.error is not None else ""
-            raise fail(f"camera {camera!r} gave no frame within {FIRST_FRAME_TIMEOUT_S:g} s{why}")
+            what = (  # an immediate failure is not a wait that ran out
+                "ended before its first frame"
+                if operator.ended
+                else f"gave no frame within {FIRST_FRAME_TIMEOUT_S:g} s"
+            )
+            raise fail(f"camera {camera!r} {what}{why}")
         if hw is not None:
             from unsnap.teleop.hardware import build_hardware_session
 
@@ -318,6 +344,12 @@ def teleop(
             # Frames go at the viewer's rate, so the last tick may not be among them.
             viewer.submit(bridge.frame())
             time.sleep(VIEWER_LINGER_S)
+        if not result.success and operator.frames > 0 and operator.pose_frames == 0:
+            reasons = no_pose_reasons(operator.status_counts())
+            raise fail(
+                f"camera {camera!r}: none of its {operator.frames} frames gave a hand pose "
+                f"({reasons}), so the arms never moved"
+            )
     finally:
         operator.close()
         if viewer is not None:
