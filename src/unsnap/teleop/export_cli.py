@@ -9,19 +9,31 @@ from typing import Annotated
 
 import typer
 from rich.console import Console
+from rich.table import Table
 
 from unsnap.console import print_error
-from unsnap.errors import UnsnapError
+from unsnap.errors import ConfigError, UnsnapError
 
 
 def export(
     episodes: Annotated[
-        list[Path],
+        list[Path] | None,
         typer.Argument(
-            help="Episode files (.npz with their .json beside them) or folders of them.",
+            help="Episode files (.npz with their .json beside them), folders of them, or the "
+            "path given to `unsnap demo --record` of a run that was killed (its .parts folder "
+            "of chunks: one episode, marked interrupted).",
             show_default=False,
         ),
-    ],
+    ] = None,
+    check: Annotated[
+        Path | None,
+        typer.Option(
+            "--check",
+            help="Check a written robomimic dataset (its folder or demos.hdf5) instead of "
+            "exporting: shapes, rate, masks, no NaN, filter keys, stats.json against the data. "
+            "Exit 0 if every check passes, 1 naming each that failed.",
+        ),
+    ] = None,
     format: Annotated[
         str, typer.Option("--format", "-f", help="Dataset format: robomimic or lerobot.")
     ] = "robomimic",
@@ -100,10 +112,20 @@ def export(
 
     Example: unsnap export runs/ --rate 20 --action-space ee_delta --arm right --normalize
     --out datasets/cover20
+
+    Example: unsnap export --check datasets/cover20
     """
     from unsnap.teleop.export import ActionSpace, RobomimicOptions, export_episodes
 
     err = Console(stderr=True)
+    if check is not None:
+        if episodes:
+            print_error(err, ConfigError("--check takes no episodes", field="--check"))
+            raise typer.Exit(code=2)
+        raise typer.Exit(code=_check(check, err))
+    if not episodes:
+        print_error(err, ConfigError("no episodes given", field="episodes"))
+        raise typer.Exit(code=2)
     try:
         space = ActionSpace(action_space, arms=tuple(arm) if arm else None)
         s = export_episodes(
@@ -131,6 +153,35 @@ def export(
         f"wrote {s.format} dataset {s.out}: {s.episodes} episodes ({s.successes} successful), "
         f"{s.samples} samples, {s.bytes / 1e6:.2f} MB in {s.seconds:.2f} s"
     )
+
+
+def _check(path: Path, err: Console) -> int:
+    """Run `unsnap export --check` on `path`; print the table and every failure; the exit
+    code (0 fine, 1 a check failed, 2 not a dataset)."""
+    from unsnap.teleop.export.check import KINDS, check_dataset
+
+    try:
+        report = check_dataset(path)
+    except UnsnapError as e:
+        print_error(err, e)
+        return 2
+    out = Console()
+    t = Table(title=f"{report.path}: {report.demos} demos, {report.samples} samples")
+    t.add_column("check")
+    t.add_column("checked", justify="right")
+    t.add_column("failed", justify="right")
+    for kind in KINDS:
+        if report.checked[kind]:
+            bad = report.failed(kind)
+            t.add_row(kind, str(report.checked[kind]), f"[red]{bad}[/]" if bad else "0")
+    out.print(t)
+    for f in report.failures:
+        out.print(f"FAILED {f}", markup=False, highlight=False, soft_wrap=True)
+    if report.ok:
+        out.print("every check passed")
+        return 0
+    out.print(f"{len(report.failures)} checks failed")
+    return 1
 
 
 def main() -> None:

@@ -86,7 +86,7 @@ class RobomimicOptions:
             raise ConfigError(f"{self.valid_fraction} is outside [0, 1)", field="valid_fraction")
 
 
-def _h5py() -> Any:
+def require_h5py() -> Any:
     try:
         import h5py
     except ImportError:
@@ -153,7 +153,7 @@ def write_robomimic(
     sources: list[Source], stage: Path, layout: Layout, options: RobomimicOptions
 ) -> Path:
     """Write `stage/demos.hdf5` and `stage/stats.json`; returns the HDF5 file's path."""
-    h5py = _h5py()
+    h5py = require_h5py()
     stage.mkdir(parents=True)
     path = stage / FILE_NAME
     o = options
