@@ -49,6 +49,8 @@ FORMAT_VERSION = 1
 MAX_CAMERA_DISTANCE_M = 20.0
 """A camera farther than this from the world origin is a unit mistake (mm for m) [m]."""
 QUATERNION_NORM_TOL = 1e-3
+MAX_POINT_DISTANCE_M = 1000.0
+"""A correspondence farther than this from its frame's origin is a unit mistake or garbage [m]."""
 
 Method = Literal["correspondences", "charuco", "manual"]
 
@@ -101,6 +103,12 @@ def calibrate_from_correspondences(
         InconsistentCorrespondencesError: rms above `max_rms_m`, naming the worst points.
         CalibrationError: too few, non-finite or collinear points.
     """
+    points_world = _points(points_world, "points_world")
+    points_cam = _points(points_cam, "points_cam")
+    if labels is not None and len(labels) != len(points_world):
+        raise CalibrationError(
+            f"labels: {len(labels)} names for {len(points_world)} correspondences"
+        )
     fit = fit_rigid_transform(points_world, points_cam)
     if max_rms_m is not None and fit.rms_m > max_rms_m:
         raise InconsistentCorrespondencesError(
@@ -115,6 +123,27 @@ def calibrate_from_correspondences(
         camera=camera,
         created=_now(),
     )
+
+
+def _points(value: ArrayLike, name: str) -> F64:
+    """`value` as an (n, 3) array of finite points within `MAX_POINT_DISTANCE_M` [m], or
+    CalibrationError naming the argument (fit_rigid_transform's SVD breaks down on
+    numbers near the float limit)."""
+    try:
+        a = np.asarray(value, dtype=float)
+    except (TypeError, ValueError, OverflowError):
+        raise CalibrationError(f"{name}: expected an (n, 3) array of numbers [m]") from None
+    if a.ndim != 2 or a.shape[1] != 3:
+        raise CalibrationError(f"{name}: expected an (n, 3) array [m], got shape {a.shape}")
+    if not np.isfinite(a).all():
+        raise CalibrationError(f"{name}: correspondences must be finite")
+    far = float(np.abs(a).max(initial=0.0))
+    if far > MAX_POINT_DISTANCE_M:
+        raise CalibrationError(
+            f"{name}: a coordinate of {far:g} m is outside the allowed range "
+            f"[-{MAX_POINT_DISTANCE_M:g}, {MAX_POINT_DISTANCE_M:g}] m (units are metres)"
+        )
+    return a
 
 
 def _disagreement(

@@ -32,6 +32,11 @@ def read_yaml_mapping(path: str | Path) -> dict[str, Any]:
         raise ConfigError("file not found", source=str(p)) from None
     except OSError as e:
         raise ConfigError(f"cannot read: {e.strerror}", source=str(p)) from None
+    except UnicodeDecodeError as e:
+        raise ConfigError(
+            f"not a UTF-8 text file (byte {e.start} is {e.object[e.start : e.start + 1]!r})",
+            source=str(p),
+        ) from None
     try:
         data = yaml.safe_load(text)
     except yaml.YAMLError as e:
