@@ -8,15 +8,19 @@ Each reader must answer any such input with a valid object or unsnap's own error
 from __future__ import annotations
 
 import copy
+import os
 from typing import Any
 
 from hypothesis import HealthCheck, settings
 from hypothesis import strategies as st
 
+_HUNT = os.environ.get("UNSNAP_FUZZ_EXAMPLES")
 PROPERTY_SETTINGS = settings(
-    max_examples=120,
+    # CI: the same modest set of examples on every run, so a failure is reproducible and
+    # nothing flakes. UNSNAP_FUZZ_EXAMPLES=5000 hunts with that many fresh random ones.
+    max_examples=int(_HUNT) if _HUNT else 120,
+    derandomize=not _HUNT,
     deadline=None,
-    derandomize=True,  # the same examples on every run: a failure is reproducible, CI stable
     database=None,
     suppress_health_check=[HealthCheck.too_slow],
 )
@@ -61,10 +65,10 @@ def broken(draw: st.DrawFn, doc: Any, values: st.SearchStrategy[Any] = ANY_VALUE
     value, a mapping key removed, or an unknown key added."""
     out = copy.deepcopy(doc)
     for _ in range(draw(st.integers(1, 3))):
-        path = draw(st.sampled_from(_paths(out)))
-        if not path:
-            out = draw(values)
-            continue
+        paths = _paths(out)[1:]  # not the root: the readers' any-bytes tests cover that
+        if not paths:
+            break
+        path = draw(st.sampled_from(paths))
         parent = out
         for p in path[:-1]:
             parent = parent[p]

@@ -39,11 +39,16 @@ def load_assembly(path: str | Path) -> Assembly:
     path = Path(path)
     src = str(path)
     try:
-        text = path.read_text()
+        text = path.read_text(encoding="utf-8")
     except FileNotFoundError:
         raise ConfigError("no such assembly file", source=src) from None
     except OSError as e:
         raise ConfigError(f"cannot read the assembly file: {e}", source=src) from None
+    except UnicodeDecodeError as e:
+        raise ConfigError(
+            f"not a UTF-8 text file (byte {e.start} is {e.object[e.start : e.start + 1]!r})",
+            source=src,
+        ) from None
     try:
         data = yaml.safe_load(text)
     except yaml.YAMLError as e:
