@@ -156,6 +156,16 @@ def demo(
         f"{len(session.affordances[cfg.fixation_part].quality)} fixation and "
         f"{len(session.affordances[cfg.target_part].quality)} cover grasp candidates in reach"
     )
+    if session.recorder is not None and session.recorder.parts_dir is not None:
+
+        def on_first_chunk(chunk: Path, index: int, t: float) -> None:
+            if index == 0:  # the session's first tick: what a kill from now on leaves
+                console.print(
+                    f"recording: first chunk written to {chunk.parent} at t = {t:.3f} s "
+                    "(the session's first tick); then one at least every second"
+                )
+
+        session.recorder.on_flush.append(on_first_chunk)
     result = session.run()
     if record is not None and session.recorder is not None:
         path = session.recorder.save(record, {**session.record_meta(), **result.summary()})

@@ -51,3 +51,36 @@ def test_missing_or_foreign_files_give_clear_errors(tmp_path):
     p.with_suffix(".json").write_text(json.dumps(meta))
     with pytest.raises(ConfigError, match="format"):
         load_episode(p)
+
+
+def test_streaming_writes_at_the_first_sample_and_every_wall_second(tmp_path):
+    """A session slower than real time still flushes every second of wall time; a killed
+    run's chunks load as one interrupted, unsuccessful episode."""
+    wall = [100.0]
+    flushed = []
+    rec = EpisodeRecorder(
+        period=0.01, stream_to=tmp_path / "ep", clock=lambda: wall[0], start_meta={"seed": 3}
+    )
+    rec.on_flush.append(lambda path, i, t: flushed.append((path.name, i, round(t, 6))))
+    rec.add_start_meta({"arms": ["right"]})
+    for k in range(40):  # 0.4 s of session time over 10 s of wall time
+        wall[0] = 100.0 + 0.25 * k
+        rec.record(k * 0.01, {"obs/x": float(k)})
+    assert flushed[0] == ("chunk_000000.npz", 0, 0.0)  # at the first sample
+    assert [i for _, i, _ in flushed] == list(range(10))  # then every 1 s of wall time
+    assert [t for _, _, t in flushed] == [round(0.04 * i, 6) for i in range(10)]
+    with pytest.raises(ConfigError, match="first chunk is already written"):
+        rec.add_start_meta({"late": True})
+    ep = load_episode(tmp_path / "ep.parts")  # the folder itself, or the recorded path
+    assert ep.n == 37 and ep.series["obs/x"][-1] == 36.0  # up to the last flush
+    assert ep.meta["complete"] is False and ep.meta["success"] is False
+    assert ep.meta["failure"] == "interrupted"
+    assert ep.meta["seed"] == 3 and ep.meta["arms"] == ["right"]
+    assert load_episode(tmp_path / "ep").n == 37
+
+
+def test_session_time_still_flushes_when_the_wall_clock_stands_still(tmp_path):
+    rec = EpisodeRecorder(period=0.01, stream_to=tmp_path / "ep", clock=lambda: 0.0)
+    for k in range(250):  # 2.5 s of session time in no wall time (faster than real time)
+        rec.record(k * 0.01, {"obs/x": float(k)})
+    assert len(list((tmp_path / "ep.parts").glob("chunk_*.npz"))) == 3  # t = 0, 1, 2 s

@@ -66,8 +66,11 @@ def test_an_episode_killed_mid_run_loads_up_to_about_its_last_second(tmp_path):
     assert ep.meta["complete"] is False and ep.meta["method"] == "proposed"
     t = ep.series["t"]
     assert np.all(np.diff(t) > 0)
-    # Chunks are written every second of session time: what is lost is under about 1 s.
-    assert t[-1] >= len(chunks) - 1 - 0.05
+    # A chunk at least every second of session time (and of wall time): nothing written is
+    # lost, and each chunk ends under a second of session time after the one before.
+    ends = [float(np.load(c)["t"][-1]) for c in chunks]
+    assert t[-1] == ends[-1] and ends[0] == t[0]
+    assert np.all(np.diff(ends) <= 1.0 + 1e-6)
     assert all(v.shape[0] == ep.n for v in ep.series.values())
     # The interrupted episode still replays exactly as far as it goes.
     fresh = build_session(SessionConfig(), seed=1)

@@ -149,8 +149,9 @@ def export(
     except UnsnapError as e:
         print_error(err, e)
         raise typer.Exit(code=2) from None
+    cut = f", {s.interrupted} interrupted (recording cut off)" if s.interrupted else ""
     Console().print(
-        f"wrote {s.format} dataset {s.out}: {s.episodes} episodes ({s.successes} successful), "
+        f"wrote {s.format} dataset {s.out}: {s.episodes} episodes ({s.successes} successful{cut}), "
         f"{s.samples} samples, {s.bytes / 1e6:.2f} MB in {s.seconds:.2f} s"
     )
 

@@ -1,11 +1,14 @@
 """Recording sessions as demonstrations: one episode = one compressed `.npz` of time series
 plus a `.json` of metadata (rates, units, frames, outcome), written atomically.
 
-Crash safety: a recorder given a `stream_to` path also writes what it has every
-`flush_period` [s] of session time as numbered chunk files in `<path>.parts/` (each written
-atomically), with the metadata known at the start. A run killed mid-way therefore leaves
-an episode that `load_episode` reads back up to its last flush (about the last second is
-lost); a completed run writes the whole `.npz` and removes the chunks.
+Crash safety: a recorder given a `stream_to` path also writes what it has as numbered chunk
+files in `<path>.parts/` (each written atomically), with the metadata known at the start:
+the first chunk at the first sample, then whenever `flush_period` [s] of session time or
+`flush_wall_period` [s] of wall time has passed since the last one, whichever comes first
+(a session slower than real time still loses at most about a second of wall time). A run
+killed mid-way therefore leaves an episode that `load_episode` reads back up to its last
+flush, marked interrupted (`complete` false, `success` false, `failure` "interrupted"); a
+completed run writes the whole `.npz` and removes the chunks.
 
 Each series is an array whose first axis is the sample index; every sample has the same keys.
 Keys are `group/name` strings, e.g. `obs/right/q` (7,) [rad], `obs/right/wrench_world` (6,)
@@ -26,6 +29,8 @@ import json
 import os
 import shutil
 import tempfile
+import time
+from collections.abc import Callable
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any, Protocol
@@ -69,14 +74,21 @@ class FrameSource(Protocol):
 @dataclass
 class EpisodeRecorder:
     """Collects samples at most every `period` [s] of session time; `save` writes them.
-    Each of `frame_sources` is sampled with the sample at most every source's period."""
+    Each of `frame_sources` is sampled with the sample at most every source's period.
+    With `stream_to`, chunks are written at the first sample and then at least every
+    `flush_period` [s] of session time and every `flush_wall_period` [s] of `clock` time;
+    each of `on_flush` is called with (chunk file, chunk index, session time [s]) after one
+    is written."""
 
     period: float = 0.02
     units: dict[str, str] = field(default_factory=dict)
     stream_to: Path | None = None
     flush_period: float = 1.0  # [s] of session time between chunk files
+    flush_wall_period: float = 1.0  # [s] of wall time between chunk files
     start_meta: dict[str, Any] = field(default_factory=dict)
     frame_sources: list[FrameSource] = field(default_factory=list)
+    clock: Callable[[], float] = time.monotonic
+    on_flush: list[Callable[[Path, int, float], None]] = field(default_factory=list)
     _rows: dict[str, list[np.ndarray]] = field(default_factory=dict)
     _frames: dict[str, list[np.ndarray]] = field(default_factory=dict)
     _frames_done: dict[str, int] = field(default_factory=dict)  # frames in chunk files, by key
@@ -85,6 +97,14 @@ class EpisodeRecorder:
     _flushed: int = 0  # rows already in chunk files
     _chunks: int = 0
     _last_flush_t: float = -1e18
+    _last_flush_wall: float = -1e18
+
+    def add_start_meta(self, meta: dict[str, Any]) -> None:
+        """Metadata to write with the first chunk (what a killed run's episode will say),
+        added before the first sample."""
+        if self._chunks:
+            raise ConfigError("the first chunk is already written", field="start_meta")
+        self.start_meta = {**self.start_meta, **meta}
 
     def due(self, t: float) -> bool:
         return t - self._last_t >= self.period - 1e-9
@@ -100,7 +120,10 @@ class EpisodeRecorder:
         for src in self.frame_sources:
             if t - self._last_frame_t.get(src.name, -1e18) >= src.period - 1e-9:
                 self.record_frame(src.name, t, src.capture())
-        if self.stream_to is not None and t - self._last_flush_t >= self.flush_period:
+        if self.stream_to is not None and (
+            t - self._last_flush_t >= self.flush_period
+            or self.clock() - self._last_flush_wall >= self.flush_wall_period
+        ):
             self.flush(t)
 
     def record_frame(self, camera: str, t: float, images: dict[str, np.ndarray]) -> None:
@@ -154,12 +177,16 @@ class EpisodeRecorder:
                 with open(tmp, "wb") as f:
                     np.savez(f, **arrays)
 
-            _atomic_write(d / f"chunk_{self._chunks:06d}.npz", write_npz)
+            chunk = d / f"chunk_{self._chunks:06d}.npz"
+            _atomic_write(chunk, write_npz)
             self._chunks += 1
             self._flushed = n
             self._frames_done.update(m)
+            for notify in self.on_flush:
+                notify(chunk, self._chunks - 1, float(self._rows["t"][n - 1]))
         if t is not None:
             self._last_flush_t = t
+        self._last_flush_wall = self.clock()
 
     def _meta(self, meta: dict[str, Any]) -> dict[str, Any]:
         cams = self._cameras_meta()
@@ -238,9 +265,17 @@ def _load_parts(d: Path) -> Episode:
     if not meta_path.exists():
         raise ConfigError("interrupted episode has no meta.json", source=str(d))
     meta = json.loads(meta_path.read_text())
+    if meta.get("format") != FORMAT:
+        raise ConfigError(
+            f"not an unsnap episode (format {meta.get('format')!r})",
+            source=str(meta_path),
+            field="format",
+        )
     chunks = sorted(d.glob("chunk_*.npz"))
     if not chunks:
         raise ConfigError("interrupted episode has no chunk files", source=str(d))
+    # The run ended before the session did: whatever it was heading for, it did not succeed.
+    meta = {**meta, "complete": False, "success": False, "failure": "interrupted"}
     parts: dict[str, list[np.ndarray]] = {}
     for c in chunks:
         with np.load(c) as z:
@@ -249,9 +284,25 @@ def _load_parts(d: Path) -> Episode:
     return Episode({k: np.concatenate(v) for k, v in parts.items()}, meta)
 
 
+def parts_of(path: str | Path) -> Path | None:
+    """The chunk folder of an interrupted recording named by `path` (the path given to the
+    recorder, its `.npz`, or the `.parts` folder itself) when there is no complete `.npz`;
+    else None."""
+    p = Path(path)
+    if p.suffix == ".parts":
+        return p if p.is_dir() else None
+    if p.with_suffix(".npz").exists():
+        return None
+    d = _parts_dir(p)
+    return d if d.is_dir() else None
+
+
 def load_episode(path: str | Path) -> Episode:
     """Read an episode: the complete `.npz` + `.json`, or, when the run was interrupted,
-    the chunks in `<path>.parts/` (meta["complete"] is then False)."""
+    the chunks in `<path>.parts/` (meta["complete"] and meta["success"] are then False,
+    meta["failure"] "interrupted"). `path` may also be the `.parts` folder."""
+    if Path(path).suffix == ".parts" and Path(path).is_dir():
+        return _load_parts(Path(path))
     p = Path(path).with_suffix(".npz")
     meta_path = p.with_suffix(".json")
     if not p.exists() and _parts_dir(p).is_dir():

@@ -192,6 +192,8 @@ class Session:
         if cfg.reachable_only:
             self._keep_reachable(used)
         self._settled_tare_pending: set[str] = set()
+        if recorder is not None:  # so a killed run's chunks say which arms, phases, rates
+            recorder.add_start_meta(self.record_meta())
 
     # ------------------------------------------------------------------ helpers
 

@@ -71,3 +71,33 @@ def test_rate_action_space_arm_and_normalize(tmp_path):
         app, ["export", str(eps[0]), "--out", str(tmp_path / "x"), "--action-space", "polar"]
     )
     assert r.exit_code == 2 and "unknown action space 'polar'" in r.output
+
+
+def test_a_folder_exports_its_interrupted_recording_as_one_episode(tmp_path):
+    import numpy as np
+
+    from unsnap.teleop.recorder import EpisodeRecorder
+
+    make_episode(tmp_path / "runs" / "done", n=10)
+    rec = EpisodeRecorder(period=0.02, stream_to=tmp_path / "runs" / "cut", flush_period=0.1)
+    rec.add_start_meta({"arms": ["left", "right"]})
+    src = make_episode(tmp_path / "tmp" / "src", n=30)
+    rows = np.load(src)
+    for i in range(30):  # the same series as a saved episode, streamed, never saved
+        rec.record(
+            float(rows["t"][i]), {k.replace("__", "/"): rows[k][i] for k in rows.files if k != "t"}
+        )
+    chunks = sorted((tmp_path / "runs" / "cut.parts").glob("chunk_*.npz"))
+    assert len(chunks) >= 5  # every 0.1 s of the 0.58 s
+    n_cut = sum(len(np.load(c)["t"]) for c in chunks)
+    assert 20 < n_cut < 30  # up to the last flush
+    r = runner.invoke(app, ["export", str(tmp_path / "runs"), "--out", str(tmp_path / "ds")])
+    assert r.exit_code == 0, r.output
+    assert (
+        f"2 episodes (1 successful, 1 interrupted (recording cut off)), {10 + n_cut} samples"
+        in re.sub(r"\s+", " ", r.output)
+    )
+    with h5py.File(tmp_path / "ds" / "demos.hdf5") as f:
+        assert [f[f"data/demo_{i}"].attrs["source"] for i in range(2)] == ["cut.parts", "done.npz"]
+        assert f["data/demo_0"].attrs["failure"] == "interrupted"
+        assert list(f["mask/success"][()]) == [b"demo_1"]

@@ -30,6 +30,7 @@ class ExportSummary:
     samples: int
     successes: int
     bytes: int
+    interrupted: int
     seconds: float
 
 
@@ -100,6 +101,7 @@ def export_episodes(
         samples=sum(s.n for s in sources),
         successes=sum(s.success for s in sources),
         bytes=size,
+        interrupted=sum(s.interrupted for s in sources),
         seconds=time.perf_counter() - t0,
     )
 

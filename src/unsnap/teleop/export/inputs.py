@@ -13,7 +13,7 @@ import numpy as np
 
 from unsnap.errors import ConfigError
 from unsnap.teleop.export.cameras import camera_keys, check_cameras
-from unsnap.teleop.recorder import Episode, load_episode
+from unsnap.teleop.recorder import Episode, load_episode, parts_of
 
 GROUPS = ("obs", "action", "truth")
 
@@ -33,18 +33,34 @@ class Source:
     def success(self) -> bool:
         return bool(self.episode.meta.get("success", False))
 
+    @property
+    def interrupted(self) -> bool:
+        """The recording was cut off (a killed run's chunks): not the whole session."""
+        return self.episode.meta.get("complete") is False
+
 
 def expand(paths: list[Path]) -> list[Path]:
-    """Files to read: each path as given, a directory as its `*.npz` files (sorted). A path
-    given twice is an error (it would duplicate a demonstration)."""
+    """Episodes to read: each path as given, a directory as its `*.npz` files and the
+    `.parts` folders of interrupted recordings that have no `.npz` (sorted). The path given
+    to `unsnap demo --record` (no suffix) names its `.npz` or, when the run was killed, its
+    `.parts` folder, which is one episode. A path given twice is an error (it would
+    duplicate a demonstration)."""
     out: list[Path] = []
     for p in paths:
         p = Path(p)
-        if p.is_dir():
-            found = sorted(p.glob("*.npz"))
+        parts = parts_of(p)
+        if parts is not None:
+            out.append(parts)
+        elif p.is_dir():
+            found = sorted(
+                [*p.glob("*.npz"), *(d for d in p.glob("*.parts") if parts_of(d) is not None)]
+            )
+            found = [f for f in found if f.suffix == ".npz" or not f.with_suffix(".npz").exists()]
             if not found:
                 raise ConfigError("directory holds no episode (.npz) files", source=str(p))
             out.extend(found)
+        elif not p.suffix and p.with_suffix(".npz").exists():
+            out.append(p.with_suffix(".npz"))
         else:
             out.append(p)
     # An episode named by both its files (as `runs/*` expands) is one episode; the same
@@ -54,7 +70,7 @@ def expand(paths: list[Path]) -> list[Path]:
     for p in out:
         key = p.with_suffix(".npz").resolve()
         if key in seen:
-            if p.suffix != seen[key].suffix and {p.suffix, seen[key].suffix} == {".npz", ".json"}:
+            if {p.suffix, seen[key].suffix} == {".npz", ".json"}:
                 continue
             raise ConfigError(f"episode given twice (also as {seen[key]})", source=str(p))
         seen[key] = p
@@ -70,7 +86,8 @@ def read_one(path: Path) -> Source:
     the file."""
     if not path.exists():
         raise ConfigError("file not found", source=str(path))
-    if path.suffix not in (".npz", ".json"):
+    interrupted = path.suffix == ".parts" and path.is_dir()
+    if path.suffix not in (".npz", ".json") and not interrupted:
         raise ConfigError(
             "not an unsnap episode: expected a .npz file with its .json metadata beside it",
             source=str(path),
@@ -83,7 +100,7 @@ def read_one(path: Path) -> Source:
         raise ConfigError(
             f"not an unsnap episode (cannot be read: {type(e).__name__}: {e})", source=str(path)
         ) from None
-    src = str(path.with_suffix(".npz"))
+    src = str(path if interrupted else path.with_suffix(".npz"))
     if "t" not in ep.series:
         raise ConfigError("episode has no time series 't'", source=src)
     n = ep.n
@@ -109,7 +126,7 @@ def read_one(path: Path) -> Source:
     t = ep.series["t"]
     if n > 1 and not np.all(np.diff(t) > 0):
         raise ConfigError("times are not strictly increasing", source=src, field="t")
-    return Source(path.with_suffix(".npz"), ep)
+    return Source(path if interrupted else path.with_suffix(".npz"), ep)
 
 
 def read_all(paths: list[Path]) -> list[Source]:
