@@ -42,7 +42,7 @@ from __future__ import annotations
 import math
 from dataclasses import dataclass
 from functools import cached_property
-from typing import TYPE_CHECKING
+from typing import TYPE_CHECKING, NamedTuple
 
 if TYPE_CHECKING:
     from unsnap.assembly.model import SnapFitMate
@@ -294,9 +294,9 @@ class SnapFitMechanics:
 # ----------------------------------------------------------------- contact law
 
 
-@dataclass(frozen=True)
-class LocalMateForce:
+class LocalMateForce(NamedTuple):
     """Force the catch applies to the hook part at the load point, in the mate's frame.
+    (A named tuple: the simulation builds one per hook and physics step.)
 
     f_s, f_d, f_w: components along s, d and s x d [N] (the catch part gets the opposite).
     deflection: elastic tip deflection e [m]; strain: root strain at e [-].

@@ -171,10 +171,10 @@ def build_session(
         states: dict[str, str] = {}
         forces: dict[str, float] = {}
         for law, mates in zip(laws, names, strict=True):
-            f = np.linalg.norm(law.force_world_per_hook, axis=1)
+            f, st = law.force_per_hook, law.state_values
             for i, name in enumerate(mates):
-                states[name] = law.state_values[i]
-                forces[name] = float(f[i])
+                states[name] = st[i]
+                forces[name] = f[i]
         return HookTruth(states, forces)
 
     op = operator if operator is not None else SimulatedOperator(operator_config, seed=seed)

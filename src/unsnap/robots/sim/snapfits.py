@@ -43,12 +43,6 @@ from unsnap.geometry.se3 import quat_to_matrix, transform_inverse
 F64 = NDArray[np.float64]
 
 
-def _skew(w: F64) -> F64:
-    """(3,) -> (3, 3) with _skew(w) @ r == cross(w, r)."""
-    x, y, z = w
-    return np.array([[0.0, -z, y], [z, 0.0, -x], [-y, x, 0.0]])
-
-
 class HookState(StrEnum):
     ENGAGED = "engaged"
     RELEASED = "released"
@@ -71,7 +65,8 @@ class HookReading:
     """Ground truth of one hook now.
 
     force_world: (3,) force of the catch on the hook body at the load point [N].
-    displacement: (3,) load point relative to its assembled place, (s, d, s x d) [m].
+    displacement: (3,) load point relative to its assembled place, (s, d, s x d) [m] (once
+        every hook has let go, as of the last step one was engaged).
     deflection: elastic tip deflection [m]; strain: root strain [-];
     peak_force: largest force magnitude while engaged [N].
     """
@@ -124,24 +119,74 @@ class _Body:
         mujoco.mj_objectVelocity(model, data, mujoco.mjtObj.mjOBJ_BODY, self.id, self._res, 0)
         return self._res[3:].copy(), self._res[:3].copy()
 
-    def push(
+    def state(self, model: mujoco.MjModel, data: mujoco.MjData) -> tuple[float, ...]:
+        """R_world_body row-major (9), the origin (3), its linear velocity (3) and the
+        angular velocity (3), world frame, as 18 python floats."""
+        if self.free:
+            x, y, z, qw, qx, qy, qz = data.qpos[self.qadr : self.qadr + 7].tolist()
+            vx, vy, vz, lx, ly, lz = data.qvel[self.dadr : self.dadr + 6].tolist()
+            n = math.sqrt(qw * qw + qx * qx + qy * qy + qz * qz)
+            if not math.isfinite(n) or n < 1e-12:
+                raise ValueError(
+                    f"body {self.name!r} has no valid orientation (quaternion norm {n})"
+                )
+            qw, qx, qy, qz = qw / n, qx / n, qy / n, qz / n
+            r00, r01, r02 = (
+                1 - 2 * (qy * qy + qz * qz),
+                2 * (qx * qy - qw * qz),
+                2 * (qx * qz + qw * qy),
+            )
+            r10, r11, r12 = (
+                2 * (qx * qy + qw * qz),
+                1 - 2 * (qx * qx + qz * qz),
+                2 * (qy * qz - qw * qx),
+            )
+            r20, r21, r22 = (
+                2 * (qx * qz - qw * qy),
+                2 * (qy * qz + qw * qx),
+                1 - 2 * (qx * qx + qy * qy),
+            )
+            return (
+                r00, r01, r02, r10, r11, r12, r20, r21, r22, x, y, z, vx, vy, vz,
+                r00 * lx + r01 * ly + r02 * lz,
+                r10 * lx + r11 * ly + r12 * lz,
+                r20 * lx + r21 * ly + r22 * lz,
+            )  # fmt: skip
+        R, p = self.pose(model, data)
+        v, w = self.velocity(model, data, R)
+        return (*R.ravel().tolist(), *p.tolist(), *v.tolist(), *w.tolist())
+
+    def push_floats(
         self,
         model: mujoco.MjModel,
         data: mujoco.MjData,
-        R: F64,
-        p: F64,
-        force: F64,
-        torque: F64,
+        R: tuple[float, ...],
+        p: tuple[float, float, float],
+        force: tuple[float, float, float],
+        torque: tuple[float, float, float],
         qfrc: F64,
+        sign: float,
     ) -> None:
-        """Add the wrench (force, torque about the body origin p) to qfrc (nv,)."""
+        """`push` of sign * (force, torque about the origin p), world frame, given as floats;
+        R: R_world_body row-major."""
         if self.static:
             return
+        fx, fy, fz = force
+        tx, ty, tz = torque
         if self.free:
-            qfrc[self.dadr : self.dadr + 3] += force
-            qfrc[self.dadr + 3 : self.dadr + 6] += R.T @ torque
+            a = self.dadr
+            r00, r01, r02, r10, r11, r12, r20, r21, r22 = R
+            qfrc[a : a + 6] += (
+                sign * fx,
+                sign * fy,
+                sign * fz,
+                sign * (r00 * tx + r10 * ty + r20 * tz),
+                sign * (r01 * tx + r11 * ty + r21 * tz),
+                sign * (r02 * tx + r12 * ty + r22 * tz),
+            )
             return
-        mujoco.mj_applyFT(model, data, force, torque, p, self.id, qfrc)
+        F = sign * np.array(force)
+        mujoco.mj_applyFT(model, data, F, sign * np.array(torque), np.array(p), self.id, qfrc)
 
 
 class SnapFitForces:
@@ -208,6 +253,11 @@ class SnapFitForces:
             float(model.body_subtreemass[b.id]) for b in (self.hook, self.catch) if not b.static
         ]
         m_eff = min(masses) if masses else 1.0
+        if m_eff <= 0.0:
+            raise ConfigError(
+                f"bodies {hook_body!r} and {catch_body!r}: a moving body has no mass, so the "
+                "snap-fit's penalty stiffness cannot be sized for it"
+            )
         k_hook = max(1.0 / k.compliance for k in self.mechs)
         self.stiffness = (
             float(stiffness) if stiffness else min(0.3 * m_eff / (n * dt * dt), 100.0 * k_hook)
@@ -288,16 +338,25 @@ class SnapFitForces:
         Rh, ph = self.hook.pose(m, d)
         Rc, pc = self.catch.pose(m, d)
         tips = self._tip_body @ Rh.T + ph
-        self._anchor_catch = (tips - pc) @ Rc  # (n, 3) in the catch body frame
-        self._R_catch_mate = np.einsum("ij,njk->nik", Rc.T @ Rh, self._R_body_root)
+        anchor = (tips - pc) @ Rc  # (n, 3) in the catch body frame
+        R_catch_mate = np.einsum("ij,njk->nik", Rc.T @ Rh, self._R_body_root)
+        # per hook, as python floats (indexing them is far cheaper than numpy's): the tip in
+        # the hook body frame, its assembled place in the catch body frame, and the mate
+        # frame's axes (s, d, s x d) in the catch body frame, row-major (catch <- mate)
+        self._hooks = [
+            (tuple(t), tuple(a), tuple(R.ravel().tolist()))
+            for t, a, R in zip(self._tip_body.tolist(), anchor.tolist(), R_catch_mate, strict=True)
+        ]
         n = len(self.mates)
         self._state = [HookState.ENGAGED] * n
+        self._engaged = n
         self._friction_anchor = [0.0] * n
-        self._force_world = np.zeros((n, 3))
-        self._u = np.zeros((n, 3))
-        self._deflection = np.zeros(n)
-        self._strain = np.zeros(n)
-        self._peak = np.zeros(n)
+        self._f_catch = [(0.0, 0.0, 0.0)] * n  # each hook's force, catch body frame [N]
+        self._R_world_catch = tuple(Rc.ravel().tolist())
+        self._u = [(0.0, 0.0, 0.0)] * n
+        self._deflection = [0.0] * n
+        self._strain = [0.0] * n
+        self._peak = [0.0] * n
         self.events = []
         self.remove()
 
@@ -313,92 +372,165 @@ class SnapFitForces:
         self._qfrc[:] = 0.0
 
     def apply(self) -> None:
-        """Evaluate every engaged hook at the current state and apply the forces."""
+        """Evaluate every engaged hook at the current state and apply the forces.
+
+        Every hook is evaluated in the catch body's frame, on python floats: with A = Rc^T Rh
+        and b = Rc^T (ph - pc), the tip is at t = A tip + b, its displacement in the mate
+        frame is u = Rm^T (t - anchor), its velocity relative to the catch is
+        Rc^T (vh - vc) + (Rc^T wh) x (t - b) - (Rc^T wc) x t, and the force goes back to
+        the world through Rm and Rc once for the sum (rotations keep cross products)."""
+        if not self._engaged:
+            if self._qfrc.any():
+                self.remove()
+                self._f_catch = [(0.0, 0.0, 0.0)] * len(self.mates)
+            return
         m, d = self.model, self.data
         if self._refresh:
             mujoco.mj_kinematics(m, d)
             mujoco.mj_comPos(m, d)
-        Rh, ph = self.hook.pose(m, d)
-        Rc, pc = self.catch.pose(m, d)
-        vh, wh = self.hook.velocity(m, d, Rh)
-        vc, wc = self.catch.velocity(m, d, Rc)
-        tips = self._tip_body @ Rh.T + ph  # (n, 3) world
-        r_h, r_c = tips - ph, tips - pc
-        R_wm = np.matmul(Rc, self._R_catch_mate)  # (n, 3, 3) world <- mate
-        vel = (vh - vc) + r_h @ _skew(wh).T - r_c @ _skew(wc).T  # load point, hook rel. catch
-        diff = tips - (self._anchor_catch @ Rc.T + pc)
-        u_all = np.einsum("nji,nj->ni", R_wm, diff)
-        v_all = np.einsum("nji,nj->ni", R_wm, vel)
-        self._u = u_all
-        U, V, RW, RH, RC = u_all.tolist(), v_all.tolist(), R_wm.tolist(), r_h.tolist(), r_c.tolist()
-        n = len(self.mates)
-        forces = [[0.0, 0.0, 0.0] for _ in range(n)]
-        Fx = Fy = Fz = 0.0
-        th = [0.0, 0.0, 0.0]
-        tc = [0.0, 0.0, 0.0]
-        k, kf, cs = self.stiffness, self.friction_stiffness, self._c_stiff
-        for i in range(n):
-            if self._state[i] is not HookState.ENGAGED:
+        h00, h01, h02, h10, h11, h12, h20, h21, h22, phx, phy, phz, vhx, vhy, vhz, whx, why, whz = (
+            self.hook.state(m, d)
+        )
+        c00, c01, c02, c10, c11, c12, c20, c21, c22, pcx, pcy, pcz, vcx, vcy, vcz, wcx, wcy, wcz = (
+            self.catch.state(m, d)
+        )
+        # A = Rc^T Rh (catch <- hook body)
+        a00 = c00 * h00 + c10 * h10 + c20 * h20
+        a01 = c00 * h01 + c10 * h11 + c20 * h21
+        a02 = c00 * h02 + c10 * h12 + c20 * h22
+        a10 = c01 * h00 + c11 * h10 + c21 * h20
+        a11 = c01 * h01 + c11 * h11 + c21 * h21
+        a12 = c01 * h02 + c11 * h12 + c21 * h22
+        a20 = c02 * h00 + c12 * h10 + c22 * h20
+        a21 = c02 * h01 + c12 * h11 + c22 * h21
+        a22 = c02 * h02 + c12 * h12 + c22 * h22
+        dx, dy, dz = phx - pcx, phy - pcy, phz - pcz
+        bx = c00 * dx + c10 * dy + c20 * dz
+        by = c01 * dx + c11 * dy + c21 * dz
+        bz = c02 * dx + c12 * dy + c22 * dz
+        dx, dy, dz = vhx - vcx, vhy - vcy, vhz - vcz
+        vx0 = c00 * dx + c10 * dy + c20 * dz
+        vy0 = c01 * dx + c11 * dy + c21 * dz
+        vz0 = c02 * dx + c12 * dy + c22 * dz
+        ohx = c00 * whx + c10 * why + c20 * whz
+        ohy = c01 * whx + c11 * why + c21 * whz
+        ohz = c02 * whx + c12 * why + c22 * whz
+        ocx = c00 * wcx + c10 * wcy + c20 * wcz
+        ocy = c01 * wcx + c11 * wcy + c21 * wcz
+        ocz = c02 * wcx + c12 * wcy + c22 * wcz
+
+        k, kf, cs, play = self.stiffness, self.friction_stiffness, self._c_stiff, self.side_play
+        state, anchors, f_catch, us_, peak = (
+            self._state,
+            self._friction_anchor,
+            self._f_catch,
+            self._u,
+            self._peak,
+        )
+        Fx = Fy = Fz = 0.0  # the sum, and the torques about the hook and catch origins
+        thx = thy = thz = tcx = tcy = tcz = 0.0
+        for i, ((tbx, tby, tbz), (ax, ay, az), R) in enumerate(self._hooks):
+            tx = a00 * tbx + a01 * tby + a02 * tbz + bx
+            ty = a10 * tbx + a11 * tby + a12 * tbz + by
+            tz = a20 * tbx + a21 * tby + a22 * tbz + bz
+            m00, m01, m02, m10, m11, m12, m20, m21, m22 = R
+            ex, ey, ez = tx - ax, ty - ay, tz - az
+            us = m00 * ex + m10 * ey + m20 * ez
+            ud = m01 * ex + m11 * ey + m21 * ez
+            uw = m02 * ex + m12 * ey + m22 * ez
+            us_[i] = (us, ud, uw)
+            if state[i] is not HookState.ENGAGED:
                 continue
-            mech = self.mechs[i]
-            us, ud, uw = U[i]
-            vs, vd, vw = V[i]
+            rx, ry, rz = tx - bx, ty - by, tz - bz
+            ex = vx0 + (ohy * rz - ohz * ry) - (ocy * tz - ocz * ty)
+            ey = vy0 + (ohz * rx - ohx * rz) - (ocz * tx - ocx * tz)
+            ez = vz0 + (ohx * ry - ohy * rx) - (ocx * ty - ocy * tx)
+            vs = m00 * ex + m10 * ey + m20 * ez
+            vd = m01 * ex + m11 * ey + m21 * ez
+            vw = m02 * ex + m12 * ey + m22 * ez
+            mech, guided = self.mechs[i], self.guided[i]
             lf = mate_force_local(
                 mech,
                 us,
                 ud,
-                guided=self.guided[i],
+                guided=guided,
                 stiffness=k,
-                friction_anchor=self._friction_anchor[i],
+                friction_anchor=anchors[i],
                 friction_stiffness=kf,
                 u_w=uw,
-                side_play=self.side_play,
+                side_play=play,
             )
             self._deflection[i], self._strain[i] = lf.deflection, lf.strain
             if lf.strain > mech.permissible_strain or lf.released:
-                state = (
+                new = (
                     HookState.DAMAGED if lf.strain > mech.permissible_strain else HookState.RELEASED
                 )
-                self._state[i] = state
-                last = float(np.linalg.norm(self._force_world[i]))
+                state[i] = new
+                self._engaged -= 1
+                fx, fy, fz = f_catch[i]
+                last = math.sqrt(fx * fx + fy * fy + fz * fz)
                 self.events.append(
-                    HookEvent(float(d.time), self.mates[i].name, state, last, lf.strain)
+                    HookEvent(float(d.time), self.mates[i].name, new, last, lf.strain)
                 )
+                f_catch[i] = (0.0, 0.0, 0.0)
                 continue
-            self._friction_anchor[i] = lf.next_anchor(kf)
+            anchors[i] = lf.next_anchor(kf)
             c_soft = self._c_soft[i]
             fs = lf.f_s - c_soft * vs
             fd = lf.f_d - c_soft * vd
             fw = lf.f_w
             if us < 0.0:
                 fs -= cs * vs
-            if self.guided[i] or ud < 0.0:
+            if guided or ud < 0.0:
                 fd -= cs * vd
-            if abs(uw) > self.side_play:
+            if abs(uw) > play:
                 fw -= cs * vw
-            if lf.normal > 0.0 and not self.guided[i]:
+            if lf.normal > 0.0 and not guided:
                 n_s, n_d = -mech.sin_return, mech.cos_return
                 vn = vs * n_s + vd * n_d
                 fs -= cs * vn * n_s
                 fd -= cs * vn * n_d
-            (r00, r01, r02), (r10, r11, r12), (r20, r21, r22) = RW[i]
-            fx = r00 * fs + r01 * fd + r02 * fw
-            fy = r10 * fs + r11 * fd + r12 * fw
-            fz = r20 * fs + r21 * fd + r22 * fw
-            forces[i] = [fx, fy, fz]
-            self._peak[i] = max(self._peak[i], math.sqrt(fx * fx + fy * fy + fz * fz))
+            fx = m00 * fs + m01 * fd + m02 * fw
+            fy = m10 * fs + m11 * fd + m12 * fw
+            fz = m20 * fs + m21 * fd + m22 * fw
+            f_catch[i] = (fx, fy, fz)
+            f = math.sqrt(fx * fx + fy * fy + fz * fz)
+            if f > peak[i]:
+                peak[i] = f
             Fx, Fy, Fz = Fx + fx, Fy + fy, Fz + fz
-            for tq, (ax, ay, az) in ((th, RH[i]), (tc, RC[i])):
-                tq[0] += ay * fz - az * fy
-                tq[1] += az * fx - ax * fz
-                tq[2] += ax * fy - ay * fx
-        self._force_world = np.array(forces)
-        F = np.array([Fx, Fy, Fz])
-        d.qfrc_applied[:] -= self._qfrc
-        self._qfrc[:] = 0.0
-        self.hook.push(m, d, Rh, ph, F, np.array(th), self._qfrc)
-        self.catch.push(m, d, Rc, pc, -F, -np.array(tc), self._qfrc)
-        d.qfrc_applied[:] += self._qfrc
+            thx += ry * fz - rz * fy
+            thy += rz * fx - rx * fz
+            thz += rx * fy - ry * fx
+            tcx += ty * fz - tz * fy
+            tcy += tz * fx - tx * fz
+            tcz += tx * fy - ty * fx
+        self._R_world_catch = (c00, c01, c02, c10, c11, c12, c20, c21, c22)
+        # to the world: F, the hook's torque (about its origin) and the catch's
+        Fw = (
+            c00 * Fx + c01 * Fy + c02 * Fz,
+            c10 * Fx + c11 * Fy + c12 * Fz,
+            c20 * Fx + c21 * Fy + c22 * Fz,
+        )
+        Th = (
+            c00 * thx + c01 * thy + c02 * thz,
+            c10 * thx + c11 * thy + c12 * thz,
+            c20 * thx + c21 * thy + c22 * thz,
+        )
+        Tc = (
+            c00 * tcx + c01 * tcy + c02 * tcz,
+            c10 * tcx + c11 * tcy + c12 * tcz,
+            c20 * tcx + c21 * tcy + c22 * tcz,
+        )
+        qfrc = self._qfrc
+        d.qfrc_applied[:] -= qfrc
+        qfrc[:] = 0.0
+        self.hook.push_floats(
+            m, d, (h00, h01, h02, h10, h11, h12, h20, h21, h22), (phx, phy, phz), Fw, Th, qfrc, 1.0
+        )
+        self.catch.push_floats(
+            m, d, (c00, c01, c02, c10, c11, c12, c20, c21, c22), (pcx, pcy, pcz), Fw, Tc, qfrc, -1.0
+        )
+        d.qfrc_applied[:] += qfrc
 
     # ------------------------------------------------------------ ground truth
 
@@ -418,12 +550,18 @@ class SnapFitForces:
     @property
     def total_force_world(self) -> F64:
         """(3,) sum of the hooks' forces on the hook body [N]."""
-        return np.asarray(self._force_world.sum(axis=0))
+        return np.asarray(self.force_world_per_hook.sum(axis=0))
 
     @property
     def force_world_per_hook(self) -> F64:
-        """(n, 3) force of the catch on each hook now [N] (zero once released); read-only."""
-        return self._force_world
+        """(n, 3) force of the catch on each hook now [N] (zero once released)."""
+        R = np.array(self._R_world_catch).reshape(3, 3)
+        return np.asarray(np.array(self._f_catch) @ R.T)
+
+    @property
+    def force_per_hook(self) -> list[float]:
+        """Each hook's force magnitude now [N] (0 once released), in mate order."""
+        return [math.sqrt(x * x + y * y + z * z) for x, y, z in self._f_catch]
 
     @property
     def state_values(self) -> list[str]:
@@ -431,12 +569,13 @@ class SnapFitForces:
         return [s.value for s in self._state]
 
     def readings(self) -> list[HookReading]:
+        forces = self.force_world_per_hook
         return [
             HookReading(
                 mate=m.name,
                 state=self._state[i],
-                force_world=self._force_world[i].copy(),
-                displacement=self._u[i].copy(),
+                force_world=forces[i].copy(),
+                displacement=np.array(self._u[i]),
                 deflection=float(self._deflection[i]),
                 strain=float(self._strain[i]),
                 peak_force=float(self._peak[i]),
