@@ -239,8 +239,8 @@ def collect(
     Example: unsnap collect --episodes 100 --perturb --executor ray --out runs/demos
     """
     from unsnap.errors import ConfigError, UnsnapError, check_output_dir
+    from unsnap.experiments.collect import EpisodesLostError, episode_specs, import_ray
     from unsnap.experiments.collect import collect as run_collect
-    from unsnap.experiments.collect import episode_specs, import_ray
     from unsnap.experiments.methods import resolve_methods
 
     try:
@@ -271,10 +271,25 @@ def collect(
             f"{ep.n} samples -> {path}"
         )
 
+    def on_retry(spec: Any, attempt: int) -> None:
+        console.print(
+            f"seed {spec.seed}: its worker process died; recording it again (try {attempt})"
+        )
+
     try:
         run_collect(
-            specs, out, executor=executor, workers=workers, address=address, on_saved=on_saved
+            specs,
+            out,
+            executor=executor,
+            workers=workers,
+            address=address,
+            on_saved=on_saved,
+            on_retry=on_retry,
         )
+    except EpisodesLostError as e:
+        print_error(console, e)
+        console.print(f"{len(done)} episodes ({sum(done)} successful) in {out}")
+        raise typer.Exit(1) from None
     except UnsnapError as e:
         print_error(console, e)
         raise typer.Exit(2) from None

@@ -165,3 +165,80 @@ def test_help_has_an_example():
     r = runner.invoke(app, ["collect", "--help"])
     assert r.exit_code == 0, r.output
     assert "Example: unsnap collect" in r.output
+
+
+def _files(folder):
+    return {f.name: f.read_bytes() for f in sorted(folder.iterdir())}
+
+
+@pytest.mark.slow
+def test_a_worker_killed_mid_episode_loses_only_that_episode_which_is_retried(tmp_path):
+    """kill -9 of one local worker while it records: its episode runs again on a fresh
+    worker, the others are kept, and the folder is the same as an undisturbed run's."""
+    import multiprocessing as mp
+    import os
+    import signal
+    import threading
+    import time
+
+    args = ["collect", "--episodes", "3", "--seed", "3", "--timeout", "0.4"]
+    killed = []
+
+    def kill_one_worker():
+        deadline = time.monotonic() + 120
+        while time.monotonic() < deadline and not killed:
+            kids = mp.active_children()
+            if kids:
+                time.sleep(1.0)  # both workers hold an episode from the start
+                os.kill(kids[0].pid, signal.SIGKILL)
+                killed.append(kids[0].pid)
+            time.sleep(0.05)
+
+    killer = threading.Thread(target=kill_one_worker, daemon=True)
+    killer.start()
+    r = runner.invoke(app, [*args, "--workers", "2", "--out", str(tmp_path / "hit")])
+    killer.join(5)
+    assert killed, "no worker process was seen"
+    assert r.exit_code == 0, r.output
+    out = " ".join(r.output.split())
+    assert out.count("its worker process died; recording it again (try 2)") == 1
+    assert "3 episodes" in out
+    r = runner.invoke(app, [*args, "--workers", "1", "--out", str(tmp_path / "calm")])
+    assert r.exit_code == 0, r.output
+    hit, calm = _files(tmp_path / "hit"), _files(tmp_path / "calm")
+    assert list(hit) == [f"episode_00000{s}.{x}" for s in (3, 4, 5) for x in ("json", "npz")]
+    assert hit == calm  # bit for bit
+
+
+def _always_dies_on_seed_4(spec):
+    """A record function whose process is killed mid-episode, every time, for seed 4."""
+    import os
+    import signal
+    import threading
+
+    from unsnap.experiments.collect import record_episode
+
+    if spec.seed == 4:
+        threading.Timer(0.2, os.kill, (os.getpid(), signal.SIGKILL)).start()
+    return record_episode(spec)
+
+
+@pytest.mark.slow
+def test_an_episode_whose_worker_dies_twice_is_given_up_and_the_others_are_kept(tmp_path):
+    from unsnap.experiments.collect import EpisodesLostError, collect, episode_specs
+
+    retried = []
+    specs = episode_specs(3, seed=3, timeout=0.4)
+    with pytest.raises(EpisodesLostError, match=r"seed\(s\) 4 died 2 times") as e:
+        collect(
+            specs,
+            tmp_path,
+            workers=2,
+            record=_always_dies_on_seed_4,
+            on_retry=lambda spec, n: retried.append((spec.seed, n)),
+        )
+    assert e.value.seeds == [4] and retried == [(4, 2)]
+    assert sorted(p.name for p in tmp_path.glob("*.npz")) == [
+        "episode_000003.npz",
+        "episode_000005.npz",
+    ]
