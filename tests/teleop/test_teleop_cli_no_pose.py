@@ -103,8 +103,8 @@ def test_a_recording_without_a_single_hand_pose_exits_2_and_counts_why(cli, fold
     # The report line and the error both count the frames and name the reason.
     assert f"hand: {FRAMES} frames: 0 gave a hand pose; no pose: {FRAMES} {reason}" in out
     assert (
-        f"error: camera {str(folders[kind])!r}: none of its {FRAMES} frames gave a hand pose "
-        f"({FRAMES} {reason})"
+        f"error: camera {str(folders[kind])!r}: none of its {FRAMES} frames gave a hand pose: "
+        f"{FRAMES} {reason}; the arms never moved"
     ) in out
 
 

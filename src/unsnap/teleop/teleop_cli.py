@@ -347,8 +347,8 @@ def teleop(
         if not result.success and operator.frames > 0 and operator.pose_frames == 0:
             reasons = no_pose_reasons(operator.status_counts())
             raise fail(
-                f"camera {camera!r}: none of its {operator.frames} frames gave a hand pose "
-                f"({reasons}), so the arms never moved"
+                f"camera {camera!r}: none of its {operator.frames} frames gave a hand pose: "
+                f"{reasons}; the arms never moved"
             )
     finally:
         operator.close()
