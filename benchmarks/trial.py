@@ -16,7 +16,9 @@ wall time into
   the arms' state reads (`SimArm.read_state`) also shown on their own.
 
 Building the session (cell, affordance from the geometry, reachability) is timed apart.
-Aim (DESIGN §5): the whole trial much faster than real time on one core.
+Aim (DESIGN §5, issue #16): the session part at >= 5x real time on one core, the whole trial
+>= 6x. The last lines give the physical limit: the bare `mj_step` rate of the same model
+(from the state at the pull's start) and the session's time as a multiple of it.
 Run: python benchmarks/trial.py [--seed 1] [--seconds 16]
 """
 
@@ -32,6 +34,7 @@ from typing import Any
 import mujoco
 
 from unsnap.teleop.build import build_session
+from unsnap.teleop.phases import Phase
 from unsnap.teleop.session_config import SessionConfig
 
 
@@ -82,9 +85,13 @@ def main() -> None:
     bare_step = mujoco.mj_step
     mujoco.mj_step = timers.wrap("mj_step", bare_step)  # the cell calls it through the module
     try:
+        pull_state = None  # the cell at the start of the pull: both grippers on the parts
         t0 = time.perf_counter()
         while not s.phase.terminal and s.t < args.seconds - 1e-9:
             s.tick()
+            if pull_state is None and s.phase is Phase.PULL:
+                pull_state = mujoco.MjData(cell.model)
+                mujoco.mj_copyData(pull_state, cell.model, cell.data)
         session_wall = time.perf_counter() - t0
         session_time = s.t
         session_split = dict(timers.total)
@@ -165,6 +172,20 @@ def main() -> None:
         rest - tot["operator model"] - tot["monitors"] - tot["arm state"],
         indent="  ",
     )
+    # The physical limit: bare mj_step of the same model from the pull's start (contacts of
+    # both grippers and the parts), nothing else; the session against it.
+    if pull_state is not None:
+        k = 2000
+        c0 = time.perf_counter()
+        for _ in range(k):
+            bare_step(cell.model, pull_state)
+        bare = (time.perf_counter() - c0) / k
+        rate = cell.timestep / bare
+        print(
+            f"physical limit: bare mj_step of this model {1e6 * bare:.1f} us/step -> "
+            f"{rate:.2f}x real time; the session part takes "
+            f"{(session_wall / session_time) / (bare / cell.timestep):.2f}x as long"
+        )
     ticks = timers.calls["control"] // max(1, len(s.controllers))
     if ticks:
         per_tick = (session_wall - session_split.get("physics", 0.0)) / ticks

@@ -33,7 +33,7 @@ from typing import Protocol
 import numpy as np
 
 from unsnap.errors import ConfigError
-from unsnap.geometry.se3 import F64, transform_inverse
+from unsnap.geometry.se3 import F64
 from unsnap.robots.base import Gripper, Robot
 from unsnap.robots.sim.cell import ArmMount
 from unsnap.robots.sim.sim import SimCell
@@ -116,9 +116,11 @@ class SimBackend:
     def grasp_pose(self, arm: str, body: str) -> F64 | None:
         if not self.ground_truth:
             return None
-        return transform_inverse(self.cell.T_world_body(body)) @ self.cell.T_world_site(
-            f"{arm}/tcp"
-        )
+        Tb, Ts = self.cell.T_world_body(body), self.cell.T_world_site(f"{arm}/tcp")
+        Rb_t = Tb[:3, :3].T
+        Ts[:3, :3] = Rb_t @ Ts[:3, :3]
+        Ts[:3, 3] = Rb_t @ (Ts[:3, 3] - Tb[:3, 3])
+        return Ts  # T_body_tcp
 
     def mount_load(self, arm: str) -> tuple[F64, F64] | None:
         if not self.ground_truth:

@@ -8,11 +8,9 @@ import math
 from collections.abc import Callable, Mapping, Sequence
 from dataclasses import dataclass
 
-import numpy as np
-
 from unsnap.control.arm_controller import ArmCommand
+from unsnap.control.fast_so3 import rotvec_between
 from unsnap.control.kinematics import ArmKinematics
-from unsnap.geometry.se3 import matrix_to_quat, quat_angle
 from unsnap.robots.base import GripperState
 from unsnap.robots.ft import ToolLoadCompensation
 from unsnap.teleop.backend import CellBackend
@@ -105,9 +103,9 @@ class Monitors:
                 kin = self.kinematics[name]
                 kin.update(st.q)
                 w, R = st.wrench_mount, kin.T_world_ft()[:3, :3]
-            load = w - self.compensation[name].weight_wrench(R)
-            f = float(np.linalg.norm(load[:3]))
-            tq = float(np.linalg.norm(load[3:]))
+            fx, fy, fz, tx, ty, tz = (w - self.compensation[name].weight_wrench(R)).tolist()
+            f = math.sqrt(fx * fx + fy * fy + fz * fz)
+            tq = math.sqrt(tx * tx + ty * ty + tz * tz)
             self.peak_force[name] = max(self.peak_force[name], f)
             key = (name, phase.value)
             self.peak_by_phase[key] = max(self.peak_by_phase.get(key, 0.0), f)
@@ -154,8 +152,9 @@ class Monitors:
             return None
         # Slip is measured at the grasp: how far the TCP has moved over the part's
         # surface, and how far the part has turned in the fingers.
-        d = float(np.linalg.norm(T_now[:3, 3] - g.T_part_tcp[:3, 3]))
-        a = quat_angle(matrix_to_quat(T_now[:3, :3]), matrix_to_quat(g.T_part_tcp[:3, :3]))
+        dx, dy, dz = (T_now[:3, 3] - g.T_part_tcp[:3, 3]).tolist()
+        d = math.sqrt(dx * dx + dy * dy + dz * dz)
+        a = math.hypot(*rotvec_between(T_now[:3, :3], g.T_part_tcp[:3, :3]))
         if d > m.slip_distance or a > m.slip_angle:
             return Verdict(
                 Failure.SLIPPED,

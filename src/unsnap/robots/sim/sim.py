@@ -14,7 +14,7 @@ import numpy as np
 from numpy.typing import ArrayLike
 
 from unsnap.errors import ConfigError, NotConnectedError
-from unsnap.geometry.se3 import F64, make_transform, matrix_to_quat
+from unsnap.geometry.se3 import F64, matrix_to_quat
 from unsnap.robots.base import (
     ArmLimits,
     ArmState,
@@ -347,6 +347,7 @@ class SimCell:
         self.config = config or CellConfig()
         self.model = build_model(self.config)
         self.data = mujoco.MjData(self.model)
+        self._ids: dict[tuple[mujoco.mjtObj, str], int] = {}
         self.arms: dict[str, SimArm] = {a.name: SimArm(self, a.name) for a in self.config.arms}
         self.grippers: dict[str, SimGripper] = {
             a.name: SimGripper(self, a.name) for a in self.config.arms
@@ -414,13 +415,33 @@ class SimCell:
         b = self.data.body(name)
         return b.xpos.copy(), b.xquat.copy()
 
+    def _id(self, kind: mujoco.mjtObj, name: str) -> int:
+        """The model's id of object `name` (looked up once: by-name access costs microseconds
+        each tick)."""
+        key = (kind, name)
+        i = self._ids.get(key)
+        if i is None:
+            i = mujoco.mj_name2id(self.model, kind, name)
+            if i < 0:
+                raise KeyError(f"the cell has no {kind.name[6:].lower()} named {name!r}")
+            self._ids[key] = i
+        return i
+
     def T_world_body(self, name: str) -> F64:
-        b = self.data.body(name)
-        return make_transform(b.xmat.reshape(3, 3), b.xpos)
+        i = self._id(mujoco.mjtObj.mjOBJ_BODY, name)
+        T = np.zeros((4, 4))
+        T[:3, :3] = self.data.xmat[i].reshape(3, 3)
+        T[:3, 3] = self.data.xpos[i]
+        T[3, 3] = 1.0
+        return T
 
     def T_world_site(self, name: str) -> F64:
-        s = self.data.site(name)
-        return make_transform(s.xmat.reshape(3, 3), s.xpos)
+        i = self._id(mujoco.mjtObj.mjOBJ_SITE, name)
+        T = np.zeros((4, 4))
+        T[:3, :3] = self.data.site_xmat[i].reshape(3, 3)
+        T[:3, 3] = self.data.site_xpos[i]
+        T[3, 3] = 1.0
+        return T
 
     def site_quat(self, name: str) -> F64:
         return matrix_to_quat(self.data.site(name).xmat.reshape(3, 3))
