@@ -224,7 +224,8 @@ def collect(
         help="Draw each episode's physics from its seed (as `unsnap experiment --perturb`).",
     ),
     executor: str = typer.Option(
-        "local", help="local (worker processes) or ray (needs `pip install ray`)."
+        "local",
+        help="local (worker processes) or ray (needs the extra: `pip install 'unsnap[ray]'`).",
     ),
     workers: int = typer.Option(2, min=1, help="local: worker processes (1: in this process)."),
     address: str | None = typer.Option(

@@ -1,6 +1,7 @@
 """`unsnap collect`: seeded demonstrations on local workers and on Ray give the same
 episodes, and `unsnap export` reads them."""
 
+import importlib.util
 import sys
 import textwrap
 
@@ -132,12 +133,44 @@ def test_local_and_ray_give_identical_episodes_that_export_reads(tmp_path, ray_s
         assert [f["data"][d].attrs["num_samples"] for d in demos] == [a[n].n for n in a]
 
 
-def test_ray_missing_exits_2_naming_pip_install_ray(tmp_path, monkeypatch):
+@pytest.mark.slow
+def test_a_real_local_ray_instance_gives_the_same_files_as_local_workers(tmp_path):
+    """The `ray` extra (in `test`, so CI runs this): `unsnap collect --executor ray` starts a
+    local Ray instance, and its folder is bit-identical to the local workers' one."""
+    import os
+    import subprocess
+
+    if importlib.util.find_spec("ray") is None:
+        if os.environ.get("CI"):
+            pytest.fail("ray missing: CI installs the test extra, which has it")
+        pytest.skip("ray not installed (pip install 'unsnap[ray]')")
+    folders = {}
+    for executor in ("ray", "local"):
+        out = tmp_path / executor
+        r = subprocess.run(
+            [sys.executable, "-m", "unsnap.cli", "collect", *SHORT]
+            + ["--executor", executor, "--out", str(out)],
+            capture_output=True,
+            text=True,
+            timeout=300,
+            env={**os.environ, "COLUMNS": "200", "RAY_USAGE_STATS_ENABLED": "0"},
+        )
+        assert r.returncode == 0, r.stdout + r.stderr
+        assert "Traceback" not in r.stdout + r.stderr
+        assert "2 episodes" in r.stdout
+        folders[executor] = _files(out)
+    assert list(folders["ray"]) == [
+        f"episode_00000{s}.{x}" for s in (3, 4) for x in ("json", "npz")
+    ]
+    assert folders["ray"] == folders["local"]
+
+
+def test_ray_missing_exits_2_naming_the_ray_extra(tmp_path, monkeypatch):
     monkeypatch.setitem(sys.modules, "ray", None)  # import ray -> ModuleNotFoundError
     out = tmp_path / "demos"
     r = runner.invoke(app, ["collect", *SHORT, "--executor", "ray", "--out", str(out)])
     assert r.exit_code == 2, r.output
-    assert "pip install ray" in " ".join(r.output.split())
+    assert "pip install 'unsnap[ray]'" in " ".join(r.output.split())
     assert not out.exists()
 
 

@@ -273,9 +273,7 @@ def import_ray() -> ModuleType:
     except ModuleNotFoundError as e:
         if e.name != "ray":
             raise
-        raise MissingDependencyError(
-            "ray", "ray", "unsnap collect --executor ray", hint="Install it with: pip install ray"
-        ) from None
+        raise MissingDependencyError("ray", "ray", "unsnap collect --executor ray") from None
     return ray
 
 
