@@ -1,6 +1,7 @@
 """The IK's own arm model: same forward kinematics as the simulated cell, Jacobian equal to
 finite differences, and no coupling to the simulator's state."""
 
+import mujoco
 import numpy as np
 import pytest
 
@@ -58,3 +59,28 @@ def test_model_has_seven_joints_and_leaves_the_simulator_alone(cell):
     assert kin.model.nq == kin.model.nv == 7
     kin.fk(np.ones(7) * 0.3)
     np.testing.assert_array_equal(cell.data.qpos, before)
+
+
+def test_update_at_the_same_joints_is_skipped_and_a_new_one_is_not():
+    kin = ArmKinematics(T_world_base_from_mount((0.3, -0.5, 0.0), 1.2))
+    ref = ArmKinematics(T_world_base_from_mount((0.3, -0.5, 0.0), 1.2))
+    rng = np.random.default_rng(3)
+    J, Jr = np.zeros((6, 7)), np.zeros((6, 7))
+    qs = [rng.uniform(kin.limits.lower, kin.limits.upper) for _ in range(4)]
+    for q in (qs[0], qs[0].copy(), qs[1], qs[0], list(qs[0]), qs[2], qs[2], qs[3]):
+        kin.update(q)
+        ref.data.qpos[:] = q  # the reference always recomputes
+        mujoco.mj_kinematics(ref.model, ref.data)
+        mujoco.mj_comPos(ref.model, ref.data)
+        np.testing.assert_array_equal(kin.T_world_tcp(), ref.T_world_tcp())
+        np.testing.assert_array_equal(kin.T_world_ft(), ref.T_world_ft())
+        np.testing.assert_array_equal(kin.tcp_position_view, ref.data.site_xpos[ref._tcp])
+        np.testing.assert_array_equal(
+            kin.tcp_rotation_view, ref.data.site_xmat[ref._tcp].reshape(3, 3)
+        )
+        kin.jacobian_into(J)
+        mujoco.mj_jacSite(ref.model, ref.data, Jr[:3], Jr[3:], ref._tcp)
+        np.testing.assert_array_equal(J, Jr)
+    # An update the cache would wrongly skip raises as before: wrong length.
+    with pytest.raises(ValueError):
+        kin.update(np.zeros(6))

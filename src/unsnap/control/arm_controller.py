@@ -287,10 +287,11 @@ class ArmController:
         if self._pending is not None:
             self._switch(self._pending, T_hat, t)
             st.mode = self.mode
-        x = self.admittance.x
         if self.mode is ArmMode.HYBRID:
             if wrench is not None:
                 x = self.admittance.step(self._wrench_at_tcp(wrench))
+            else:
+                x = self.admittance.x
             T_raw = apply_correction(T_hat, x)
         elif self.mode is ArmMode.LOCKED:
             T_raw = self._T_lock
@@ -325,7 +326,7 @@ class ArmController:
             q=r.q.copy(),
             T_world_cmd=T_cmd,
             T_world_ref=T_ref,
-            correction=self.admittance.x.copy() if self.mode is ArmMode.HYBRID else np.zeros(6),
+            correction=self.admittance.x if self.mode is ArmMode.HYBRID else np.zeros(6),
             status=st,
         )
         self.last = out
@@ -336,7 +337,7 @@ class ArmController:
     def _held(self, st: ArmStatus) -> ArmCommand:
         """Nothing moves: the last joint command again."""
         T = self.safety.T_world_cmd
-        return ArmCommand(self.q_cmd.copy(), T, self._T_ref.copy(), self.admittance.x.copy(), st)
+        return ArmCommand(self.q_cmd.copy(), T, self._T_ref.copy(), self.admittance.x, st)
 
     def _hold_target(self) -> F64:
         """The operator target that brings the command to rest where it can stop."""

@@ -48,6 +48,9 @@ class CartesianLimits:
             )
 
 
+_EYE4 = np.eye(4)  # copied, never written: a fresh 4x4 costs less this way than np.eye
+
+
 def braking_speed(distance: float, accel: float, dt: float) -> float:
     """The fastest speed [m/s or rad/s] from which steps of dt, decelerating by accel dt
     each (v, v - a dt, ... while positive), cover at most `distance` before stopping.
@@ -152,7 +155,7 @@ class CartesianLimiter:
 
     @property
     def T_world_cmd(self) -> F64:
-        T = np.eye(4)
+        T = _EYE4.copy()
         T[:3, :3] = self.R
         T[:3, 3] = self.p
         return T
@@ -224,7 +227,7 @@ class CartesianLimiter:
         wx, wy, wz = self.w
         if wx != 0.0 or wy != 0.0 or wz != 0.0:
             self.R = exp_rotvec(wx * dt, wy * dt, wz * dt) @ self.R
-        out = np.eye(4)
+        out = _EYE4.copy()
         out[:3, :3] = self.R
         out[:3, 3] = self.p
         return out

@@ -38,10 +38,17 @@ def exp_rotvec(x: float, y: float, z: float) -> F64:
     else:
         t = math.sqrt(t2)
         a, b = math.sin(t) / t, (1.0 - math.cos(t)) / t2
+    # A flat tuple reshaped is cheaper for numpy to take in than nested lists.
     return np.array(
-        [
-            [1.0 - b * (y * y + z * z), -a * z + b * x * y, a * y + b * x * z],
-            [a * z + b * x * y, 1.0 - b * (x * x + z * z), -a * x + b * y * z],
-            [-a * y + b * x * z, a * x + b * y * z, 1.0 - b * (x * x + y * y)],
-        ]
-    )
+        (
+            1.0 - b * (y * y + z * z),
+            -a * z + b * x * y,
+            a * y + b * x * z,
+            a * z + b * x * y,
+            1.0 - b * (x * x + z * z),
+            -a * x + b * y * z,
+            -a * y + b * x * z,
+            a * x + b * y * z,
+            1.0 - b * (x * x + y * y),
+        )
+    ).reshape(3, 3)

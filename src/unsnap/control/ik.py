@@ -155,20 +155,28 @@ class DifferentialIK:
         self._zero = np.zeros(kinematics.n)
         self._wcol = self._w[:, None].copy()
         self._eye6 = np.eye(6)
+        self._damping_eye = c.damping * self._eye6  # lambda0^2 I, the undamped-case term
         self._J = np.zeros((6, kinematics.n))
+        # Per-joint bounds as python floats for the per-step checks (same values).
+        self._inv_vmax_l = self._inv_vmax.tolist()
+        self._mid_l = self._mid.tolist()
+        self._half_l = self._half.tolist()
 
     def _solve(self, Jw: F64, dx: F64, z: F64, lam2: float) -> tuple[F64, float]:
         """dq = Jw^T A^-1 (dx - Jw z) + z with A = Jw Jw^T + lam2 I (the DLS step plus the
         posture z projected into the damped null space, I - Jw^T A^-1 Jw); also
         prod(diag(chol(A))) = sqrt(det A)."""
         A = Jw @ Jw.T
-        A += lam2 * self._eye6
+        A += self._damping_eye if lam2 == self.config.damping else lam2 * self._eye6
         b = dx - Jw @ z if z is not self._zero else dx
-        c, y, info = lapack.dposv(A, b)
+        # A is symmetric, so its transpose is the Fortran-ordered A that LAPACK wants.
+        c, y, info = lapack.dposv(A.T, b, overwrite_a=1)
         if info != 0:  # not positive definite: only at lam2 = 0 and an exact singularity
+            A = Jw @ Jw.T  # dposv overwrote it with its partial factor
+            A += lam2 * self._eye6
             y = np.linalg.lstsq(A, b, rcond=None)[0]
             return Jw.T @ y + z, 0.0
-        d = c.ravel()[::7].tolist()
+        d = c.diagonal().tolist()
         return Jw.T @ y + z, d[0] * d[1] * d[2] * d[3] * d[4] * d[5]
 
     def step(
@@ -188,8 +196,10 @@ class DifferentialIK:
         kin.update(q)
         J = self._J
         kin.jacobian_into(J)
-        px, py, pz = (T[:3, 3] - kin.data.site_xpos[kin._tcp]).tolist()
-        rx, ry, rz = rotvec_between(T[:3, :3], kin.data.site_xmat[kin._tcp].reshape(3, 3))
+        tx, ty, tz = T[:3, 3].tolist()
+        cx, cy, cz = kin.tcp_position_view.tolist()
+        px, py, pz = tx - cx, ty - cy, tz - cz
+        rx, ry, rz = rotvec_between(T[:3, :3], kin.tcp_rotation_view)
         e = np.array((px, py, pz, rx, ry, rz))
         ep = math.sqrt(px * px + py * py + pz * pz)
         er = math.sqrt(rx * rx + ry * ry + rz * rz)
@@ -216,12 +226,18 @@ class DifferentialIK:
             lam2 = lam2 + c.singular_damping * (1.0 - manip / w0) ** 2
             dq, _ = self._solve(J, dx, z, lam2)
 
-        ratio = float((np.abs(dq) * self._inv_vmax).max()) / dt
+        speeds = [abs(d) * v for d, v in zip(dq.tolist(), self._inv_vmax_l, strict=True)]
+        ratio = max(speeds) / dt
         velocity_scaled = ratio > 1.0
         if velocity_scaled:
             dq *= 1.0 / ratio
         q_new = q + dq
-        joint_limited = bool((np.abs(q_new - self._mid) > self._half).any())
+        joint_limited = any(
+            [
+                abs(a - m) > h
+                for a, m, h in zip(q_new.tolist(), self._mid_l, self._half_l, strict=True)
+            ]
+        )
         if joint_limited:
             dq = self._limit_position(q, J, dx, z, dq, lam2, dt)
             q_new = q + dq

@@ -15,12 +15,12 @@ def finite_vector(x: ArrayLike | None, n: int) -> bool:
     if x is None:
         return False
     if type(x) is np.ndarray and x.dtype == np.float64:
-        a = x
-    else:
-        try:
-            a = np.asarray(x, dtype=float)
-        except (TypeError, ValueError):
-            return False
+        # A few python floats are checked faster one by one than by a numpy reduction.
+        return x.shape == (n,) and all(map(math.isfinite, x.tolist()))
+    try:
+        a = np.asarray(x, dtype=float)
+    except (TypeError, ValueError):
+        return False
     return a.shape == (n,) and bool(np.isfinite(a).all())
 
 

@@ -72,11 +72,34 @@ class ArmKinematics:
         self._ft = mujoco.mj_name2id(self.model, mujoco.mjtObj.mjOBJ_SITE, "ft")
         self._jp = np.zeros((3, self.n))
         self._jr = np.zeros((3, self.n))
+        # Views into the MjData buffers (fixed for the data's life): reading them per tick
+        # costs less than `data.site_xpos[i]` each time.
+        self._qpos = self.data.qpos
+        self._tcp_pos = self.data.site_xpos[self._tcp]
+        self._tcp_rot = self.data.site_xmat[self._tcp].reshape(3, 3)
+        self._q_last: list[float] | None = None
 
     def update(self, q: ArrayLike) -> None:
-        self.data.qpos[:] = q
+        """Set the joints (7,) [rad] and recompute; nothing is recomputed when q equals the
+        joints of the last update (the controller's shortfall check and the next tick's IK
+        step both ask for the same q)."""
+        ql = q.tolist() if type(q) is np.ndarray else np.asarray(q, dtype=float).tolist()
+        if ql == self._q_last:
+            return
+        self._qpos[:] = q
         mujoco.mj_kinematics(self.model, self.data)
         mujoco.mj_comPos(self.model, self.data)
+        self._q_last = ql
+
+    @property
+    def tcp_position_view(self) -> F64:
+        """(3,) the TCP position [m] at the last `update`, a view (no copy): do not write."""
+        return self._tcp_pos
+
+    @property
+    def tcp_rotation_view(self) -> F64:
+        """(3, 3) the TCP rotation at the last `update`, a view (no copy): do not write."""
+        return self._tcp_rot
 
     def tcp_position(self) -> F64:
         return self.data.site_xpos[self._tcp].copy()

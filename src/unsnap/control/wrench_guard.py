@@ -21,6 +21,7 @@ from __future__ import annotations
 import math
 from dataclasses import dataclass
 from enum import IntEnum, StrEnum
+from typing import NamedTuple
 
 import numpy as np
 from numpy.typing import ArrayLike
@@ -90,11 +91,11 @@ class WrenchGuardConfig:
             raise ConfigError(f"{self.action!r} is not one of {allowed}", field="action") from None
 
 
-@dataclass(frozen=True, slots=True)
-class GuardState:
+class GuardState(NamedTuple):
     """The grading of one wrench: overall `level` (the worse of force and torque), each
     part's ratio to its limit, and the unit directions of the external force and torque
-    (zero vectors where the part is zero)."""
+    (zero vectors where the part is zero). A named tuple: immutable, and made every tick
+    at a fraction of a frozen dataclass's cost."""
 
     level: GuardLevel
     force_level: GuardLevel
@@ -134,13 +135,13 @@ class WrenchGuard:
         fr, tr = fn / c.force_limit, tn / c.torque_limit
         fl, tl = _grade(fr, c), _grade(tr, c)
         return GuardState(
-            level=max(fl, tl),
-            force_level=fl,
-            torque_level=tl,
-            force_ratio=fr,
-            torque_ratio=tr,
-            force_dir=(fx / fn, fy / fn, fz / fn) if fn > 0 else (0.0, 0.0, 0.0),
-            torque_dir=(tx / tn, ty / tn, tz / tn) if tn > 0 else (0.0, 0.0, 0.0),
+            fl if fl >= tl else tl,
+            fl,
+            tl,
+            fr,
+            tr,
+            (fx / fn, fy / fn, fz / fn) if fn > 0 else (0.0, 0.0, 0.0),
+            (tx / tn, ty / tn, tz / tn) if tn > 0 else (0.0, 0.0, 0.0),
         )
 
     def constrain(
