@@ -55,6 +55,17 @@ def test_no_operator_yet_means_hold(rig):
     assert remote.events == []
 
 
+def _send_fresh(remote, hand, clock, t0, n, T_hand, dt=0.02):
+    """n new commands at `T_hand`, one per 20 ms tick from session time t0; the outputs."""
+    out = []
+    for k in range(n):
+        t = t0 + dt * k
+        hand.send(HandCommand(t, T_hand, True, "right"))
+        out.append(remote.act(view(t)))
+        clock.now += dt
+    return out
+
+
 def test_fresh_command_passes_through_then_stale_holds_with_grip_then_resumes(rig):
     _, clock, remote, hand, _ = rig
     hand.send(HandCommand(0.0, T, True, "right"))
@@ -68,17 +79,43 @@ def test_fresh_command_passes_through_then_stale_holds_with_grip_then_resumes(ri
     assert remote.hold_reason is HoldReason.LOST
     clock.now += 0.5
     assert remote.act(view(0.75)).T_world_target is None
-    # Fresh data comes back: the robot follows again.
+    # Fresh data comes back (from a hand somewhere else): the robot goes on holding until
+    # the stream has been fresh for 0.25 s and 10 commands (debounce)...
     T2 = pose(np.random.default_rng(4))
-    hand.send(HandCommand(0.74, T2, True, "right"))
-    cmd = remote.act(view(0.75))
-    assert np.array_equal(cmd.T_world_target, T2) and not remote.holding
-    kinds = [(e.kind, e.t) for e in remote.events]
-    assert kinds == [("connected", 0.0), ("lost", 0.25), ("resumed", 0.75)]
-    assert remote.events[1].reason == HoldReason.LOST.value and remote.events[
-        1
-    ].age == pytest.approx(0.25)
-    assert remote.report()["held_for_stale_s"] == pytest.approx(0.5)
+    out = _send_fresh(remote, hand, clock, 0.76, 14, T2)
+    held = [c.T_world_target is None for c in out]
+    assert held == [True] * 13 + [False]  # the 14th: 0.26 s and 14 commands after the first
+    assert remote.hold_reason is None
+    # ...then follows it, re-anchored: the first command is the pose held before the loss.
+    assert np.allclose(out[-1].T_world_target, T)
+    kinds = [(e.kind, round(e.t, 3)) for e in remote.events]
+    assert kinds == [("connected", 0.0), ("lost", 0.25), ("resumed", 1.02)]
+    assert remote.events[1].reason == HoldReason.LOST.value
+    assert remote.events[1].age == pytest.approx(0.25)
+    assert remote.events[2].age == pytest.approx(0.26)  # fresh that long before it counted
+    assert remote.report()["held_for_stale_s"] == pytest.approx(1.02 - 0.25)
+    (r,) = remote.report()["resumes"]
+    assert r["t"] == pytest.approx(1.02)
+    assert r["hand_to_held_m"] == pytest.approx(np.linalg.norm(T2[:3, 3] - T[:3, 3]))
+
+
+def test_a_flapping_stream_does_not_resume_until_it_stays(rig):
+    """Bursts of fresh commands shorter than the debounce, with gaps over max_age: one loss,
+    the robot held throughout, no resume; the first steady stream resumes it once."""
+    _, clock, remote, hand, _ = rig
+    _send_fresh(remote, hand, clock, 0.0, 3, T)
+    t = 0.06
+    for _ in range(3):
+        clock.now += 0.3  # a gap longer than max_age
+        t += 0.3
+        assert remote.act(view(t)).T_world_target is None
+        out = _send_fresh(remote, hand, clock, t, 5, T)  # a 0.1 s burst
+        t += 0.1
+        assert all(c.T_world_target is None for c in out)
+    assert [e.kind for e in remote.events] == ["connected", "lost"]
+    out = _send_fresh(remote, hand, clock, t, 20, T)
+    assert [e.kind for e in remote.events] == ["connected", "lost", "resumed"]
+    assert out[-1].T_world_target is not None
 
 
 def test_commands_answering_old_views_hold(rig):
@@ -124,8 +161,9 @@ def test_a_cut_link_holds_and_reconnecting_resumes(rig):
     # The last command arrived at k=9; it is stale 0.2 s later (k >= 20: t_ = 0.40 s).
     assert held[:10] == [False] * 10 and all(held[11:])
     bus.connected = True
-    hand.send(HandCommand(0.8, T, False, "right"))
-    assert remote.act(view(0.8)).T_world_target is not None
+    out = _send_fresh(remote, hand, clock, 0.8, 20, T)
+    first = next(i for i, c in enumerate(out) if c.T_world_target is not None)
+    assert first == 13 and np.allclose(out[first].T_world_target, T)
 
 
 def test_views_go_out_at_the_view_rate_and_at_once_on_phase_change(rig):

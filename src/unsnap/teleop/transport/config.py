@@ -118,7 +118,8 @@ class LinkConfig:
 
 @dataclass(frozen=True)
 class FreshnessConfig:
-    """When a hand-command stream counts as stale (the robot then holds).
+    """When a hand-command stream counts as stale (the robot then holds), and when and how a
+    stale stream counts as back.
 
     max_age [s]: longest time since the last command arrived (receiver's monotonic clock).
     max_lag [s]: longest lag of a command's session time `t` behind the view being
@@ -126,28 +127,49 @@ class FreshnessConfig:
         cover the operator's own tracking latency (up to about 0.1 s for the simulated
         operator: 60 ms latency plus a 30 Hz frame). The arm controller has its own,
         tighter target watchdog on the same stamp (control.safety target_timeout).
+    resume_after [s of session time] and resume_messages: a lost stream counts as resumed
+        only once it has been fresh without a break for this long and for this many new
+        commands (debounce). An operator station that is starting up (a restarted process
+        warming up) sends in bursts; without the debounce the link flapped lost/resumed
+        three times in 0.16 s and the arm was started and stopped with it. 0.25 s is the
+        stale limit `max_age` again, so the link cannot change state faster than about
+        twice a second; 10 commands is 1/6 s of views at 60 Hz.
+    resume_ramp [s of session time]: after a resume the operator's hand is re-anchored to
+        the pose the arm was held at (the first command equals the held pose) and its
+        motion from there is blended in from nothing to all over this time (smoothstep).
+        0.5 s: longer than the operator's own latency and first frames (about 0.1 s), so a
+        hand that is already moving when the stream comes back (a pull at 40 mm/s) asks
+        the arm for an acceleration of about 1.5 v / ramp = 0.12 m/s^2, not a step; short
+        beside a pull of several seconds. 0 turns the ramp off (re-anchoring stays).
     """
 
     max_age: float = 0.25
     max_lag: float = 0.3
+    resume_after: float = 0.25
+    resume_messages: int = 10
+    resume_ramp: float = 0.5
 
     def __post_init__(self) -> None:
-        check_range(
-            self.max_age,
-            field="transport.max_age",
-            low=0.0,
-            low_inclusive=False,
-            high=10.0,
-            unit="s",
-        )
-        check_range(
-            self.max_lag,
-            field="transport.max_lag",
-            low=0.0,
-            low_inclusive=False,
-            high=10.0,
-            unit="s",
-        )
+        for name in ("max_age", "max_lag"):
+            check_range(
+                getattr(self, name),
+                field=f"transport.{name}",
+                low=0.0,
+                low_inclusive=False,
+                high=10.0,
+                unit="s",
+            )
+        check_range(self.resume_after, field="transport.resume_after", low=0.0, high=10.0, unit="s")
+        check_range(self.resume_ramp, field="transport.resume_ramp", low=0.0, high=10.0, unit="s")
+        if (
+            isinstance(self.resume_messages, bool)
+            or not isinstance(self.resume_messages, int)
+            or not 1 <= self.resume_messages <= 10000
+        ):
+            raise ConfigError(
+                f"resume_messages must be an integer in 1-10000, got {self.resume_messages!r}",
+                field="transport.resume_messages",
+            )
 
 
 def zenoh_config_json(link: LinkConfig) -> str:

@@ -1,5 +1,7 @@
 """The staleness gate on the controller side: is the newest hand command fresh enough to
-drive the robot this tick, and if not, why. It logs each loss and each recovery.
+drive the robot this tick, and if not, why. It logs each loss and each recovery, and it
+debounces the recovery: a lost stream is back only once it has stayed fresh for
+`resume_after` seconds and `resume_messages` new commands (FreshnessConfig).
 
 Pure logic on values and times, no I/O: `RemoteOperator` feeds it what arrived and when.
 """
@@ -31,7 +33,8 @@ class HoldReason(enum.Enum):
 class LinkEvent:
     """A change of the stream's state at session time `t` [s]: `connected` (the first fresh
     command), `lost` (stale or gone: with the reason and the age [s] of the newest command
-    then) or `resumed`. Holds that are waits (no operator yet, the other arm's commands
+    then) or `resumed` (fresh again for the debounce: `age` is then how long [s] it has
+    been fresh). Holds that are waits (no operator yet, the other arm's commands
     after a switch) are not link events."""
 
     t: float
@@ -46,7 +49,9 @@ class CommandGate:
 
     A hold keeps the grip of the last fresh command for that arm: a lost stream never opens
     a gripper that holds a part. The operator's own holds (target None) pass through as
-    they are: the operator knows its hand is lost.
+    they are: the operator knows its hand is lost. After a loss the stream goes on holding
+    (reason still LOST or LAGGING) while it recovers, until it has been fresh for the
+    debounce; `resumed` is then True for the one call that let it through.
     """
 
     config: FreshnessConfig = field(default_factory=FreshnessConfig)
@@ -56,6 +61,10 @@ class CommandGate:
     _grip: dict[str, bool] = field(default_factory=dict)
     _last_t: float | None = None
     _ever_fresh: bool = False
+    resumed: bool = False  # this call ended a loss (the caller re-anchors the hand)
+    _recovering_since: float | None = None  # [s] session time the stream came back
+    _recovered_n: int = 0  # new fresh commands since then
+    _recovered_last: tuple[str, int] | None = None  # (sender, seq) of the last counted
 
     @property
     def holding(self) -> bool:
@@ -81,6 +90,7 @@ class CommandGate:
                 reason = HoldReason.OTHER_ARM
             else:
                 reason = None
+        reason = self._debounce(view.t, latest, reason)
         if self._last_t is not None and self.reason is not None and self.reason.stale:
             self.held_s += max(0.0, view.t - self._last_t)
         self._last_t = view.t
@@ -93,8 +103,28 @@ class CommandGate:
         )
         return hold, reason
 
+    def _debounce(
+        self, t: float, latest: Received[HandCommand] | None, reason: HoldReason | None
+    ) -> HoldReason | None:
+        """The reason to use this tick: while a lost stream recovers, the loss's reason."""
+        was_bad = self.reason is not None and self.reason.stale
+        if latest is None or not was_bad or (reason is not None and reason.stale):
+            self._recovering_since, self._recovered_n, self._recovered_last = None, 0, None
+            return reason
+        if self._recovering_since is None:
+            self._recovering_since = t
+        key = (latest.envelope.sender, latest.envelope.seq)
+        if key != self._recovered_last:
+            self._recovered_last = key
+            self._recovered_n += 1
+        c = self.config
+        if self._recovered_n >= c.resume_messages and t - self._recovering_since >= c.resume_after:
+            return reason
+        return self.reason
+
     def _log(self, t: float, reason: HoldReason | None, age: float) -> None:
         prev, self.reason = self.reason, reason
+        self.resumed = False
         if reason is None and not self._ever_fresh:
             self.events.append(LinkEvent(t, "connected"))
             self._ever_fresh = True
@@ -104,4 +134,7 @@ class CommandGate:
         if bad and not was_bad:
             self.events.append(LinkEvent(t, "lost", reason.value if reason else "", age))
         elif was_bad and not bad:
-            self.events.append(LinkEvent(t, "resumed"))
+            since = self._recovering_since if self._recovering_since is not None else t
+            self.events.append(LinkEvent(t, "resumed", "", t - since))
+            self.resumed = True
+            self._recovering_since, self._recovered_n, self._recovered_last = None, 0, None

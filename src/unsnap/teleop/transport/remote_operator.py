@@ -3,8 +3,17 @@
 
 Each `act` publishes the view (at the view rate), paces session time to the wall clock, and
 returns the newest hand command if it is fresh, else a hold (`T_world_target` None, grip kept)
-so the robot stands still; when fresh commands come back it follows them again. Every loss
-and recovery is logged in `events` with the session time.
+so the robot stands still. A lost stream that comes back counts as resumed only after it
+has stayed fresh for the debounce (`FreshnessConfig.resume_after`, `resume_messages`); the
+hand is then re-anchored to the pose the arm was held at and its motion ramped in
+(`reanchor.ResumeAnchor`), so the arm neither jumps nor lurches. Every loss and recovery is
+logged in `events` with the session time.
+
+Pacing: session time is held back to the wall clock (`RealTimePacer`), never ahead; when the
+simulation is slower than real time (a loaded machine) it simply runs behind. The operator
+side acts on the views' session time, so its motion stays consistent with the simulation;
+staleness (`max_age`) is judged on the wall clock (what a cut link does), the lag of a
+command behind its view (`max_lag`) and the debounce and ramp on session time.
 """
 
 from __future__ import annotations
@@ -24,6 +33,7 @@ from unsnap.teleop.transport.errors import PeerUnreachableError
 from unsnap.teleop.transport.feed import ControllerFeed
 from unsnap.teleop.transport.freshness import CommandGate, HoldReason, LinkEvent
 from unsnap.teleop.transport.messages import HAND_COMMAND
+from unsnap.teleop.transport.reanchor import ResumeAnchor
 from unsnap.teleop.view import HandCommand, OperatorView
 
 
@@ -60,6 +70,7 @@ class RemoteOperator:
             bus, topic_key(namespace, TOPIC_HAND), HAND_COMMAND, clock=clock
         )
         self.gate = CommandGate(freshness or FreshnessConfig())
+        self.anchor = ResumeAnchor(self.gate.config.resume_ramp)
         self.pacer = RealTimePacer(clock=clock) if realtime else None
         self.round_trips: deque[float] = deque(maxlen=2000)  # [s]
         self._seen: Received[HandCommand] | None = None
@@ -80,7 +91,7 @@ class RemoteOperator:
         latest = self.commands.latest()
         self._note_round_trip(latest)
         cmd, _ = self.gate.judge(view, latest, self._clock())
-        return cmd
+        return self.anchor.apply(cmd, view.t, self.gate.resumed)
 
     def _note_round_trip(self, latest: Received[HandCommand] | None) -> None:
         if latest is None or latest is self._seen:
@@ -137,6 +148,14 @@ class RemoteOperator:
             "hold_reason": None if self.gate.reason is None else self.gate.reason.value,
             "events": [
                 {"t": e.t, "kind": e.kind, "reason": e.reason, "age_s": e.age} for e in self.events
+            ],
+            "resumes": [
+                {
+                    "t": r.t,
+                    "arm": r.arm,
+                    "hand_to_held_m": float(np.linalg.norm(r.T_hand[:3, 3] - r.T_held[:3, 3])),
+                }
+                for r in self.anchor.resumes
             ],
             "round_trip": stats,
             "pacing_lag_s": 0.0 if self.pacer is None else self.pacer.lag,

@@ -1,0 +1,108 @@
+"""An operator station killed (SIGKILL) and restarted mid-pull five times in a row, on
+loopback: each time the link is lost once and resumed once (debounced, no flapping), the
+hand is re-anchored to the held pose (the first target after the resume is the one before
+the loss), the commanded TCP makes no jump, the mount stays under 150 N, and the session
+succeeds.
+
+It waits on the lines the controller prints (phases, link losses and resumes), never on
+wall-clock time, so it runs the same with both cores busy; its wall time is printed."""
+
+import json
+import signal
+import time
+
+import numpy as np
+import pytest
+
+from unsnap.teleop.recorder import load_episode
+
+from .ports import free_port
+from .procs import start, stop, wait_line
+
+pytest.importorskip("zenoh", reason="eclipse-zenoh (extra `zenoh`) not installed")
+
+NS = "unsnap/restarts"
+T = r"t=(\d+\.\d+) s"
+RESTARTS = 5
+JUMP_WINDOW = 0.2  # [s] a target step of a few mm shows in full within this (2 m/s^2 limit)
+
+
+def _operator(ep, log, seed):
+    return start(
+        "operator",
+        *("--connect", ep, "--namespace", NS, "--connect-timeout", "120", "--seed", str(seed)),
+        *("--lost-timeout", "60"),
+        log=log,
+    )
+
+
+@pytest.mark.slow
+def test_operator_killed_and_restarted_mid_pull_five_times(tmp_path):
+    wall0 = time.monotonic()
+    ep = f"tcp/127.0.0.1:{free_port()}"
+    log = tmp_path / "ctrl.log"
+    ctrl = start(
+        "controller",
+        *("--listen", ep, "--namespace", NS, "--timeout", "300", "--lost-timeout", "60"),
+        *("--record", str(tmp_path / "ep"), "--json", str(tmp_path / "report.json")),
+        log=log,
+    )
+    ops = [_operator(ep, tmp_path / "op0.log", 0)]
+    losses, resumes = [], []
+    try:
+        _, n = wait_line(log, rf"^{T}: phase pull\b", ctrl)
+        for k in range(1, RESTARTS + 1):
+            ops[-1].send_signal(signal.SIGKILL)
+            ops[-1].wait(10)
+            m, n = wait_line(log, rf"^{T}, phase (.+?): operator link lost", ctrl, after=n)
+            losses.append((float(m[1]), m[2]))
+            ops.append(_operator(ep, tmp_path / f"op{k}.log", k))
+            m, n = wait_line(log, rf"^{T}, phase (.+?): operator link resumed", ctrl, after=n)
+            resumes.append((float(m[1]), m[2]))
+            # Let the restarted operator drive the pull a little before the next kill.
+            time.sleep(0.3)
+        code = ctrl.wait(600)
+    finally:
+        for p in ops:
+            stop(p)
+        stop(ctrl)
+    wall = time.monotonic() - wall0
+    text = log.read_text()
+    report = json.loads((tmp_path / "report.json").read_text())
+    peak = max(report["peak_mount_force_N"].values())
+    kinds = [e["kind"] for e in report["link"]["events"]]
+    ep_data = load_episode(tmp_path / "ep.npz")
+    t = ep_data.series["t"]
+    hand = ep_data.series["obs/hand/T_world_target"]
+    valid = ~np.isnan(hand[:, 0, 0])
+    p_cmd = ep_data.series["action/right/T_world_cmd"][:, :3, 3]
+    jumps, anchor_err = [], []
+    for t_lost, _ in losses:
+        # Re-anchored: the first hand target after the loss is the last one before it.
+        before = np.flatnonzero(valid & (t < t_lost))[-1]
+        after = np.flatnonzero(valid & (t > t_lost))[0]
+        anchor_err.append(float(np.abs(hand[after] - hand[before]).max()))
+        # The commanded TCP (the controller's own, after its limits) from the resume on.
+        w = (t >= t[after]) & (t <= t[after] + JUMP_WINDOW)
+        jumps.append(float(np.linalg.norm(p_cmd[w] - p_cmd[after], axis=1).max()))
+    duration = report["duration_s"]
+    print(
+        f"\n{RESTARTS} restarts: {report['failure'] or 'success'}; peak mount force "
+        + ", ".join(f"{a} {f:.1f} N" for a, f in report["peak_mount_force_N"].items())
+        + f"; commanded TCP within {JUMP_WINDOW} s of each resume moved at most "
+        + f"{max(jumps) * 1000:.2f} mm ({', '.join(f'{j * 1000:.2f}' for j in jumps)} mm); "
+        + f"first target after each loss off the last before it by {max(anchor_err):.2g} m; "
+        + f"link events {len(kinds)}; held {report['link']['held_for_stale_s']:.1f} s; "
+        + f"session {duration:.1f} s, wall {wall:.1f} s (x{duration / wall:.2f} real time)"
+    )
+    # Every kill and every restart happened in the pull.
+    assert [ph for _, ph in losses] == ["pull"] * RESTARTS, text
+    assert [ph for _, ph in resumes] == ["pull"] * RESTARTS, text
+    # The session succeeded, the mount never near its rating.
+    assert code == 0 and report["success"] and report["failure"] is None, text
+    assert peak < 150.0, report["peak_mount_force_N"]
+    # One loss and one resume per kill: no flapping.
+    assert kinds == ["connected"] + ["lost", "resumed"] * RESTARTS, report["link"]["events"]
+    assert len(report["link"]["resumes"]) == RESTARTS
+    assert max(anchor_err) < 1e-9, anchor_err
+    assert max(jumps) < 0.005, [f"{j * 1000:.2f} mm" for j in jumps]
