@@ -41,3 +41,15 @@ def test_slerp_agrees_with_scipy_and_hits_the_ends():
     np.testing.assert_allclose(got[-1], b[-1].as_matrix(), atol=1e-9)
     q = slerp_quats(a.as_quat(scalar_first=True), b.as_quat(scalar_first=True), s)
     np.testing.assert_allclose(Rotation.from_quat(q, scalar_first=True).as_matrix(), got, atol=1e-9)
+
+
+def test_6d_entries_stay_within_minus_one_to_one():
+    """R[k+1] R[k]^T of two near-equal rotations rounds to entries of 1 + 1e-15; robomimic's
+    get_dataset_info.py refuses actions outside [-1, 1], so the 6D is clipped there."""
+    R = Rotation.random(200, random_state=1).as_matrix()
+    dR = R[1:] @ np.swapaxes(R[:-1], 1, 2)
+    near = R @ np.swapaxes(R, 1, 2)  # the identity, up to rounding
+    assert np.abs(near).max() > 1.0  # rounding really goes past 1 here
+    d6 = rot6d_from_matrix(near)
+    assert d6.max() == 1.0 and d6.min() >= -1.0
+    np.testing.assert_allclose(matrix_from_rot6d(rot6d_from_matrix(dR)), dR, atol=1e-12)

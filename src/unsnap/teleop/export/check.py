@@ -468,11 +468,11 @@ def _check_normalization(
         lo, hi = float(a.min(initial=0.0)), float(a.max(initial=0.0))
         report.expect(
             "normalization",
-            lo >= -1 - 1e-6 and hi <= 1 + 1e-6,
+            lo >= -1 and hi <= 1,  # exactly: robomimic's get_dataset_info.py checks so
             fname,
             key,
             "within [-1, 1]",
-            f"[{lo:.6g}, {hi:.6g}]",
+            f"[{lo!r}, {hi!r}]",
         )
         if scale.shape == (a.shape[1],) and offset.shape == (a.shape[1],):
             back = a * scale + offset

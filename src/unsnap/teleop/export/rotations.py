@@ -15,7 +15,9 @@ from scipy.spatial.transform import Rotation
 def rot6d_from_matrix(R: np.ndarray) -> np.ndarray:
     """(..., 3, 3) -> (..., 6): the first two columns of each R, column 0 first."""
     R = np.asarray(R, dtype=np.float64)
-    return np.concatenate([R[..., :, 0], R[..., :, 1]], axis=-1)
+    # A rotation's entries are within [-1, 1]; a product of rotations can round to 1 + 1e-15,
+    # which a loader that checks the range (robomimic's get_dataset_info.py) refuses.
+    return np.clip(np.concatenate([R[..., :, 0], R[..., :, 1]], axis=-1), -1.0, 1.0)
 
 
 def matrix_from_rot6d(d6: np.ndarray) -> np.ndarray:

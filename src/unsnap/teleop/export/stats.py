@@ -40,8 +40,10 @@ class Stats:
         return scale, (self.max + self.min) / 2
 
     def normalize(self, a: np.ndarray) -> np.ndarray:
+        """`a` scaled to [-1, 1], clipped there: a dimension with a narrow range far from 0
+        (a rotation entry near 1) can otherwise round to 1 + 1e-13."""
         scale, offset = self.scale_offset()
-        return (np.asarray(a, dtype=np.float64) - offset) / scale
+        return np.clip((np.asarray(a, dtype=np.float64) - offset) / scale, -1.0, 1.0)
 
     def as_dict(self) -> dict[str, Any]:
         return {
