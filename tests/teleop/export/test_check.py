@@ -142,5 +142,9 @@ def test_not_a_dataset_exits_2_naming_it(tmp_path):
     (tmp_path / "x.hdf5").write_text("not hdf5")
     code, out = _check(tmp_path / "x.hdf5")
     assert code == 2 and "x.hdf5" in out and "cannot be opened as HDF5" in out
+    (tmp_path / "lr" / "meta").mkdir(parents=True)
+    (tmp_path / "lr" / "meta" / "info.json").write_text("{}")
+    code, out = _check(tmp_path / "lr")
+    assert code == 2 and "this is a LeRobot dataset; --check reads robomimic HDF5 only" in out
     r = runner.invoke(app, ["export", str(tmp_path), "--check", str(tmp_path)])
     assert r.exit_code == 2 and "--check takes no episodes" in _flat(r.output)
