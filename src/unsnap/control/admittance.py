@@ -262,5 +262,5 @@ def apply_correction(T_world_hat: ArrayLike, x: ArrayLike) -> F64:
     T[:3, 3] += c[:3]
     _, _, _, rx, ry, rz = c.tolist()
     if rx != 0.0 or ry != 0.0 or rz != 0.0:
-        T[:3, :3] = exp_rotvec(rx, ry, rz) @ T[:3, :3]
+        T[:3, :3] = exp_rotvec(rx, ry, rz).dot(T[:3, :3])
     return T

@@ -347,7 +347,7 @@ class ArmController:
         x = self.admittance.x
         T = T_stop.copy()
         T[:3, 3] -= x[:3]
-        T[:3, :3] = exp_rotvec(-float(x[3]), -float(x[4]), -float(x[5])) @ T_stop[:3, :3]
+        T[:3, :3] = exp_rotvec(-float(x[3]), -float(x[4]), -float(x[5])).dot(T_stop[:3, :3])
         return T
 
     def _switch(self, mode: ArmMode, T_hat: F64, t: float) -> None:
@@ -367,7 +367,7 @@ class ArmController:
     def _wrench_at_tcp(self, w: F64) -> F64:
         """Move the torque's reference point from the mount to the TCP (world frame)."""
         R = self.safety.limiter.R
-        r = R @ self._r_ft_tcp  # mount -> TCP
+        r = R.dot(self._r_ft_tcp)  # mount -> TCP
         f = w[:3]
         out = w.copy()
         # tau_tcp = tau_mount + (p_mount - p_tcp) x f = tau_mount - r x f
@@ -393,7 +393,7 @@ class ArmController:
             sp = min(1.0, c.windup_position / ep) if ep > 0 else 1.0
             sr = min(1.0, c.windup_orientation / er) if er > 0 else 1.0
             lim.p = p + sp * dp
-            lim.R = exp_rotvec(sr * dr[0], sr * dr[1], sr * dr[2]) @ R
+            lim.R = exp_rotvec(sr * dr[0], sr * dr[1], sr * dr[2]).dot(R)
             lim.v = (0.0, 0.0, 0.0)
             lim.w = (0.0, 0.0, 0.0)
             lim.forget_target_motion()

@@ -180,7 +180,7 @@ class CartesianLimiter:
         sr = (wn / (2.0 * lim.angular_acceleration) + 0.5 * dt) if wn > 0 else 0.0
         T[:3, 3] = self.p + sp * np.array(self.v)
         wx, wy, wz = self.w
-        T[:3, :3] = exp_rotvec(sr * wx, sr * wy, sr * wz) @ self.R if sr > 0 else self.R
+        T[:3, :3] = exp_rotvec(sr * wx, sr * wy, sr * wz).dot(self.R) if sr > 0 else self.R
         return T
 
     def forget_target_motion(self) -> None:
@@ -226,7 +226,7 @@ class CartesianLimiter:
         self.p = np.array((px + vx * dt, py + vy * dt, pz + vz * dt))
         wx, wy, wz = self.w
         if wx != 0.0 or wy != 0.0 or wz != 0.0:
-            self.R = exp_rotvec(wx * dt, wy * dt, wz * dt) @ self.R
+            self.R = exp_rotvec(wx * dt, wy * dt, wz * dt).dot(self.R)
         out = _EYE4.copy()
         out[:3, :3] = self.R
         out[:3, 3] = self.p

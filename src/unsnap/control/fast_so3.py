@@ -16,7 +16,7 @@ Vec3 = tuple[float, float, float]
 def rotvec_between(R_target: F64, R: F64) -> Vec3:
     """Rotation vector [rad] of R_target R^T (world frame): the rotation that takes R to
     R_target, angle in [0, pi]."""
-    E = R_target @ R.T
+    E = np.asarray(R_target).dot(R.T)  # ndarray.dot: the same BLAS call as @, less overhead
     e = E.ravel().tolist()  # python floats: indexing them is far cheaper than numpy's
     wx = 0.5 * (e[7] - e[5])
     wy = 0.5 * (e[2] - e[6])

@@ -166,18 +166,18 @@ class DifferentialIK:
         """dq = Jw^T A^-1 (dx - Jw z) + z with A = Jw Jw^T + lam2 I (the DLS step plus the
         posture z projected into the damped null space, I - Jw^T A^-1 Jw); also
         prod(diag(chol(A))) = sqrt(det A)."""
-        A = Jw @ Jw.T
+        A = Jw.dot(Jw.T)
         A += self._damping_eye if lam2 == self.config.damping else lam2 * self._eye6
-        b = dx - Jw @ z if z is not self._zero else dx
+        b = dx - Jw.dot(z) if z is not self._zero else dx
         # A is symmetric, so its transpose is the Fortran-ordered A that LAPACK wants.
         c, y, info = lapack.dposv(A.T, b, overwrite_a=1)
         if info != 0:  # not positive definite: only at lam2 = 0 and an exact singularity
-            A = Jw @ Jw.T  # dposv overwrote it with its partial factor
+            A = Jw.dot(Jw.T)  # dposv overwrote it with its partial factor
             A += lam2 * self._eye6
             y = np.linalg.lstsq(A, b, rcond=None)[0]
-            return Jw.T @ y + z, 0.0
+            return Jw.T.dot(y) + z, 0.0
         d = c.diagonal().tolist()
-        return Jw.T @ y + z, d[0] * d[1] * d[2] * d[3] * d[4] * d[5]
+        return Jw.T.dot(y) + z, d[0] * d[1] * d[2] * d[3] * d[4] * d[5]
 
     def step(
         self,
@@ -271,7 +271,7 @@ class DifferentialIK:
                 return total
             dq_fixed = np.where(out, np.clip(total, lo, hi), dq_fixed)
             free = np.where(out, 0.0, free)
-            dq, _ = self._solve(Jw * free, dx - Jw @ dq_fixed, z * free, lam2)
+            dq, _ = self._solve(Jw * free, dx - Jw.dot(dq_fixed), z * free, lam2)
             dq *= free
             ratio = float((np.abs(dq) / vstep).max())
             if ratio > 1.0:

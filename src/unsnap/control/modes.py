@@ -73,5 +73,5 @@ class BumplessBlend:
         out = T.copy()
         out[:3, 3] += s * self._dp
         x, y, z = (float(c) for c in s * self._dr)
-        out[:3, :3] = exp_rotvec(x, y, z) @ T[:3, :3]
+        out[:3, :3] = exp_rotvec(x, y, z).dot(T[:3, :3])
         return out

@@ -180,5 +180,5 @@ class SafetyLayer:
         d_lin, d_ang = self.guard.constrain(d_lin, d_ang, guard, self.dt)
         out = np.eye(4)
         out[:3, 3] = lim.p + d_lin
-        out[:3, :3] = exp_rotvec(*(float(c) for c in d_ang)) @ lim.R
+        out[:3, :3] = exp_rotvec(*(float(c) for c in d_ang)).dot(lim.R)
         return out
