@@ -275,3 +275,44 @@ def test_an_episode_whose_worker_dies_twice_is_given_up_and_the_others_are_kept(
         "episode_000003.npz",
         "episode_000005.npz",
     ]
+
+
+@pytest.mark.slow
+def test_on_real_ray_an_episode_whose_worker_dies_twice_is_given_up(tmp_path):
+    """Ray retries a task whose worker died once (max_retries=1), then that episode alone is
+    lost: the others are written and EpisodesLostError names the seed."""
+    import os
+    import subprocess
+    from pathlib import Path
+
+    if importlib.util.find_spec("ray") is None:
+        if os.environ.get("CI"):
+            pytest.fail("ray missing: CI installs the test extra, which has it")
+        pytest.skip("ray not installed (pip install 'unsnap[ray]')")
+    script = textwrap.dedent(
+        f"""
+        from tests.teleop.test_collect import _always_dies_on_seed_4
+        from unsnap.experiments.collect import EpisodesLostError, collect, episode_specs
+        try:
+            collect(episode_specs(3, seed=3, timeout=0.4), {str(tmp_path)!r}, executor="ray",
+                    record=_always_dies_on_seed_4)
+        except EpisodesLostError as e:
+            print("lost", e.seeds)
+        """
+    )
+    root = Path(__file__).resolve().parents[2]  # `tests` importable, as in Ray's workers
+    r = subprocess.run(
+        [sys.executable, "-c", script],
+        cwd=root,
+        capture_output=True,
+        text=True,
+        timeout=300,
+        env={**os.environ, "RAY_USAGE_STATS_ENABLED": "0"},
+    )
+    assert r.returncode == 0, r.stdout + r.stderr
+    assert "lost [4]" in r.stdout, r.stdout + r.stderr
+    assert "1 retries remaining, so the task will be retried" in r.stdout + r.stderr
+    assert sorted(p.name for p in tmp_path.glob("*.npz")) == [
+        "episode_000003.npz",
+        "episode_000005.npz",
+    ]
