@@ -26,6 +26,7 @@ console = Console()
 _SUBAPPS = (
     ("unsnap.affordance.cli", "app", "affordance"),
     ("unsnap.perception.cli", "app", None),
+    ("unsnap.teleop.transport_cli", "link_app", "link"),
 )
 _COMMANDS = (
     ("unsnap.affordance.grasp_cli", "grasps", "affordance:grasps"),

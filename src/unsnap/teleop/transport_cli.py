@@ -1,6 +1,8 @@
 """`unsnap operator` and `unsnap controller`: the two sides of a teleoperation session on two
-processes or machines, linked by zenoh. The command functions are registered on the main
-`unsnap` app; `python -m unsnap.teleop.transport_cli operator|controller` runs them alone.
+processes or machines, linked by zenoh; `unsnap link make-credentials DIR`: the credentials
+that let only the configured operator drive. The command functions are registered on the
+main `unsnap` app; `python -m unsnap.teleop.transport_cli operator|controller|link` runs
+them alone.
 
 Exit codes: 0 the session succeeded (controller) / ended (operator); 1 the session failed;
 2 bad arguments; 3 the link could not be made or was lost.
@@ -46,18 +48,44 @@ _Namespace = Annotated[str, typer.Option(help="Key prefix of the topics; the sam
 _ConnectTimeout = Annotated[
     float, typer.Option(min=0.05, max=600.0, help="Seconds to keep trying --connect.")
 ]
+_Credentials = Annotated[
+    Path | None,
+    typer.Option(
+        "--credentials",
+        help="This station's credentials file (from `unsnap link make-credentials DIR`).",
+    ),
+]
 
 
 def _link(
-    listen: list[str] | None, connect: list[str] | None, namespace: str, timeout: float
+    listen: list[str] | None,
+    connect: list[str] | None,
+    namespace: str,
+    timeout: float,
+    credentials: Path | None = None,
 ) -> LinkConfig:
     from unsnap.teleop.transport.config import LinkConfig
+    from unsnap.teleop.transport.credentials import LinkAuth
 
     return LinkConfig(
         listen=tuple(listen or ()),
         connect=tuple(connect or ()),
         namespace=namespace,
         connect_timeout=timeout,
+        auth=None if credentials is None else LinkAuth.load(credentials),
+    )
+
+
+def _check_authenticated(link: LinkConfig, insecure: bool) -> None:
+    """Refuse an open controller that other machines can reach, unless told --insecure."""
+    if link.auth is not None or insecure or link.loopback_only:
+        return
+    raise ConfigError(
+        f"the controller would apply hand commands from anyone who reaches "
+        f"{', '.join((*link.listen, *link.connect))}: give --credentials FILE (make them "
+        "with `unsnap link make-credentials DIR`), or --insecure to run without "
+        "authentication, or use a loopback endpoint (tcp/127.0.0.1:PORT)",
+        field="--credentials",
     )
 
 
@@ -82,6 +110,7 @@ def operator(
         float,
         typer.Option(min=0.01, max=3600.0, help="Give up after this long without a view (s)."),
     ] = 5.0,
+    credentials: _Credentials = None,
 ) -> None:
     """Run the operator station: receive the controller's views, turn the operator's hand
     into hand commands (target pose of the active gripper, grip) and send them back, until
@@ -89,7 +118,7 @@ def operator(
 
     With no endpoint given it connects to tcp/127.0.0.1:7447 (a controller on this machine).
 
-    Example: unsnap operator --connect tcp/192.168.1.20:7447 --seed 3
+    Example: unsnap operator --connect tcp/192.168.1.20:7447 --credentials cell/operator.json
     """
     from unsnap.teleop.transport.bus import ZenohBus
     from unsnap.teleop.transport.station import OperatorStation
@@ -98,7 +127,7 @@ def operator(
     if not connect and not listen:
         connect = ["tcp/127.0.0.1:7447"]
     try:
-        link = _link(listen, connect, namespace, connect_timeout)
+        link = _link(listen, connect, namespace, connect_timeout, credentials)
         src = _operator_source(source, seed)
     except ConfigError as e:
         raise _fail(err, e, EXIT_USAGE) from None
@@ -179,15 +208,26 @@ def controller(
     json_out: Annotated[
         Path | None, typer.Option("--json", help="Write the result and link report as JSON.")
     ] = None,
+    credentials: _Credentials = None,
+    insecure: Annotated[
+        bool,
+        typer.Option(
+            "--insecure",
+            help="Run without --credentials on an endpoint other machines can reach: anyone "
+            "there can move the arms.",
+        ),
+    ] = False,
 ) -> None:
     """Run the robot side: the simulated cell and the session, driven by the hand commands of
     a remote `unsnap operator`. The robot holds whenever the hand stream is stale or lost and
     follows again when it returns; each loss, resume and phase is printed when it happens,
     and a stream gone for --lost-timeout ends the session as operator_lost.
 
-    With no endpoint given it listens on tcp/0.0.0.0:7447.
+    With no endpoint given it listens on tcp/0.0.0.0:7447. Only a station that presents the
+    operator's credentials may command (--credentials); without them the controller starts
+    on a loopback endpoint only, or when told --insecure.
 
-    Example: unsnap controller --listen tcp/0.0.0.0:7447 --record runs/ep0 --json runs/ep0.report.json
+    Example: unsnap controller --credentials cell/controller.json --record runs/ep0 --json runs/ep0.report.json
     """
     from unsnap.teleop.transport.bus import ZenohBus
     from unsnap.teleop.transport.config import FreshnessConfig
@@ -198,13 +238,14 @@ def controller(
     if not connect and not listen:
         listen = ["tcp/0.0.0.0:7447"]
     try:
-        link = _link(listen, connect, namespace, connect_timeout)
+        link = _link(listen, connect, namespace, connect_timeout, credentials)
         fresh = FreshnessConfig(max_age=max_age, max_lag=max_lag)
         # before the session: a bad destination must not fail after the whole run
         if record is not None:
             check_output_file(record.with_suffix(".npz"), field="--record")
         if json_out is not None:
             check_output_file(json_out, field="--json")
+        _check_authenticated(link, insecure)
     except ConfigError as e:
         raise _fail(err, e, EXIT_USAGE) from None
     try:
@@ -346,10 +387,67 @@ def _print_report(report: dict[str, Any]) -> None:
     console.print(t)
 
 
+link_app = typer.Typer(
+    help="The link between the operator station and the controller.", no_args_is_help=True
+)
+
+
+@link_app.command("make-credentials")
+def make_credentials(
+    folder: Annotated[Path, typer.Argument(help="Folder to write the credentials into.")],
+    operator_user: Annotated[
+        str, typer.Option("--operator", help="User name of the operator station.")
+    ] = "operator",
+    controller_user: Annotated[
+        str, typer.Option("--controller", help="User name of the controller.")
+    ] = "controller",
+    viewer: Annotated[
+        list[str] | None,
+        typer.Option(help="User name of a station that may watch but not command (repeat)."),
+    ] = None,
+    force: Annotated[bool, typer.Option(help="Replace credentials already there.")] = False,
+) -> None:
+    """Make the credentials of a test cell: controller.json and operator.json (and
+    viewer-NAME.json), with fresh random passwords and the dictionaries each side checks
+    the other against, readable by their owner only. The controller then accepts only
+    stations with these credentials, and hand commands only from the operator. Copy
+    operator.json and peers-accept.txt to the operator station.
+
+    Example: unsnap link make-credentials cell --viewer lab-screen
+    """
+    from unsnap.teleop.transport.credentials import make_credentials as make
+
+    err = Console(stderr=True)
+    try:
+        files = make(
+            folder,
+            operator=operator_user,
+            controller=controller_user,
+            viewers=tuple(viewer or ()),
+            overwrite=force,
+        )
+    except ConfigError as e:
+        raise _fail(err, e, EXIT_USAGE) from None
+    except OSError as e:
+        raise _fail(
+            err, ConfigError(f"cannot write {str(folder)!r}: {e}", field="DIR"), 2
+        ) from None
+    out = Console()
+    for who, path in files.items():
+        out.print(f"{who}: {path}", markup=False, highlight=False)
+    out.print(
+        f"start the controller with --credentials {files['controller']}, the operator with "
+        f"--credentials {files['operator']} (copy it and {folder / 'peers-accept.txt'} there)",
+        markup=False,
+        highlight=False,
+    )
+
+
 def main() -> None:
     app = typer.Typer(add_completion=False, no_args_is_help=True)
     app.command("operator")(operator)
     app.command("controller")(controller)
+    app.add_typer(link_app, name="link")
     app()
 
 

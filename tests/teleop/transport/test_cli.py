@@ -7,13 +7,14 @@ import pytest
 import typer
 from typer.testing import CliRunner
 
-from unsnap.teleop.transport_cli import controller, operator
+from unsnap.teleop.transport_cli import controller, link_app, operator
 
 from .ports import free_port
 
 app = typer.Typer()
 app.command("operator")(operator)
 app.command("controller")(controller)
+app.add_typer(link_app, name="link")
 runner = CliRunner()
 
 
@@ -73,8 +74,8 @@ def test_an_error_with_brackets_comes_out_whole(monkeypatch):
         raise MissingDependencyError("eclipse-zenoh", "zenoh", "The teleoperation link")
 
     monkeypatch.setattr(bus, "ZenohBus", missing)
-    for cmd in ("operator", "controller"):
-        r = runner.invoke(app, [cmd], env={"COLUMNS": "200"})
+    for cmd in ("operator", "controller --insecure"):
+        r = runner.invoke(app, cmd.split(), env={"COLUMNS": "200"})
         assert r.exit_code == 3, r.output
         assert "pip install 'unsnap[zenoh]'" in _flat(r.output), r.output
         assert "Traceback" not in r.output
@@ -168,3 +169,113 @@ def test_the_link_table_says_lost_once():
         "lost: hand commands answer views that are too old"
     )
     assert _event_text("resumed", "") == "resumed"
+
+
+def _missing_zenoh(monkeypatch):
+    """The link is never opened: ZenohBus says zenoh is missing (exit 3) if it is reached."""
+    from unsnap.errors import MissingDependencyError
+    from unsnap.teleop.transport import bus
+
+    def missing(*args, **kwargs):
+        raise MissingDependencyError("eclipse-zenoh", "zenoh", "The teleoperation link")
+
+    monkeypatch.setattr(bus, "ZenohBus", missing)
+
+
+@pytest.mark.parametrize(
+    "args", [[], ["--listen", "tcp/192.168.1.20:7447"], ["--connect", "tcp/10.0.0.5:7447"]]
+)
+def test_an_open_controller_others_can_reach_is_refused(monkeypatch, args):
+    monkeypatch.setattr("unsnap.teleop.transport.bus.ZenohBus", _no_bus)
+    r = runner.invoke(app, ["controller", *args], env={"COLUMNS": "200"})
+    assert r.exit_code == 2, r.output
+    out = _flat(r.output)
+    assert "--credentials: the controller would apply hand commands from anyone" in out
+    assert "--insecure" in out and "unsnap link make-credentials" in out
+    assert "Traceback" not in r.output
+
+
+@pytest.mark.parametrize(
+    "args", [["--insecure"], ["--listen", "tcp/127.0.0.1:7447"], ["--listen", "tcp/localhost:9"]]
+)
+def test_insecure_or_loopback_gets_past_the_check(monkeypatch, args):
+    _missing_zenoh(monkeypatch)
+    r = runner.invoke(app, ["controller", *args], env={"COLUMNS": "200"})
+    assert r.exit_code == 3 and "unsnap[zenoh]" in _flat(r.output), r.output
+
+
+def test_make_credentials_writes_owner_only_files_and_the_controller_reads_them(
+    tmp_path, monkeypatch
+):
+    import stat
+
+    from unsnap.teleop.transport.credentials import LinkAuth
+
+    cell = tmp_path / "cell"
+    r = runner.invoke(app, ["link", "make-credentials", str(cell), "--viewer", "screen"])
+    assert r.exit_code == 0, r.output
+    names = sorted(p.name for p in cell.iterdir())
+    assert names == [
+        "controller-accepts.txt",
+        "controller.json",
+        "operator.json",
+        "peers-accept.txt",
+        "viewer-screen.json",
+    ]
+    assert stat.S_IMODE(cell.stat().st_mode) == 0o700
+    assert all(stat.S_IMODE(p.stat().st_mode) == 0o600 for p in cell.iterdir())
+    ctrl, op = LinkAuth.load(cell / "controller.json"), LinkAuth.load(cell / "operator.json")
+    assert ctrl.operators == ("operator",) and op.operators == ()
+    # Each side's dictionary holds exactly the other side's credentials.
+    accepted = (cell / "controller-accepts.txt").read_text().split()
+    screen = LinkAuth.load(cell / "viewer-screen.json")
+    assert accepted == [f"operator:{op.password}", f"screen:{screen.password}"]
+    assert (cell / "peers-accept.txt").read_text().split() == [f"controller:{ctrl.password}"]
+    assert len({ctrl.password, op.password, screen.password}) == 3
+    # Made again: refused without --force (the old ones stay), replaced with it.
+    r = runner.invoke(app, ["link", "make-credentials", str(cell)])
+    assert r.exit_code == 2 and "give --force to replace them" in _flat(r.output), r.output
+    assert LinkAuth.load(cell / "operator.json").password == op.password
+    r = runner.invoke(app, ["link", "make-credentials", str(cell), "--force"])
+    assert r.exit_code == 0 and LinkAuth.load(cell / "operator.json").password != op.password
+    # With its credentials the controller passes the check on any endpoint.
+    _missing_zenoh(monkeypatch)
+    r = runner.invoke(app, ["controller", "--credentials", str(cell / "controller.json")])
+    assert r.exit_code == 3, r.output
+
+
+@pytest.mark.parametrize(
+    ("args", "named"),
+    [
+        (["--operator", "bad name"], "--operator"),
+        (["--operator", "x", "--controller", "x"], "must differ"),
+    ],
+)
+def test_make_credentials_names_a_bad_name(tmp_path, args, named):
+    r = runner.invoke(app, ["link", "make-credentials", str(tmp_path / "c"), *args])
+    assert r.exit_code == 2 and named in _flat(r.output), r.output
+    assert not (tmp_path / "c").exists()
+
+
+def test_make_credentials_has_help_with_an_example():
+    r = runner.invoke(app, ["link", "make-credentials", "--help"], env={"COLUMNS": "200"})
+    assert r.exit_code == 0 and "Example: unsnap link make-credentials " in _flat(r.output)
+
+
+def test_a_bad_credentials_file_is_named(tmp_path):
+    f = tmp_path / "c.json"
+    f.write_text('{"user": "operator", "password": 3}')
+    for cmd in ("operator", "controller"):
+        r = runner.invoke(app, [cmd, "--credentials", str(f)], env={"COLUMNS": "200"})
+        assert r.exit_code == 2, r.output
+        assert f"{f}" in _flat(r.output) and "password" in r.output
+        assert "Traceback" not in r.output
+
+
+def test_the_unsnap_command_mounts_link():
+    from unsnap.cli import _mount_subapps
+    from unsnap.cli import app as unsnap_app
+
+    _mount_subapps()
+    r = runner.invoke(unsnap_app, ["link", "--help"], env={"COLUMNS": "200"})
+    assert r.exit_code == 0 and "make-credentials" in r.output, r.output

@@ -43,18 +43,37 @@ def import_zenoh() -> Any:
     return zenoh
 
 
+# zenoh logs a peer it refuses for its credentials at debug level under this target
+# ("UsrPwd extension - Recv InitSyn. Expected extension." for a peer without credentials,
+# "... Recv OpenSyn. Invalid password."); an authenticated side shows those lines on stderr.
+# (zenoh-python has no bridge to Python's logging: its own logger, once per process.)
+REFUSALS_LOG = "error,zenoh_transport::unicast::establishment::accept=debug"
+_log_started = False
+
+
+def _log_refusals(zenoh: Any) -> None:
+    global _log_started
+    if not _log_started:
+        _log_started = True
+        zenoh.init_log_from_env_or(REFUSALS_LOG)
+
+
 class ZenohBus:
     """A zenoh peer session opened from a `LinkConfig`.
 
     Raises `PeerUnreachableError` when `connect` endpoints are given and none answers within
-    `connect_timeout`, and `LinkError` when a `listen` endpoint cannot be bound. After opening,
-    zenoh keeps re-trying a lost `connect` link by itself, so a peer that restarts is linked
-    again without any action here.
+    `connect_timeout` (or none accepts this side's credentials), and `LinkError` when a
+    `listen` endpoint cannot be bound. After opening, zenoh keeps re-trying a lost `connect`
+    link by itself, so a peer that restarts is linked again without any action here. With
+    `link.auth`, peers refused for their credentials are logged to stderr by zenoh (unless
+    RUST_LOG says otherwise).
     """
 
     def __init__(self, link: LinkConfig):
         zenoh = import_zenoh()
         self.link = link
+        if link.auth is not None:
+            _log_refusals(zenoh)
         cfg = zenoh.Config()
         for path, value in link.zenoh_settings().items():
             cfg.insert_json5(path, _json5(value))
@@ -63,10 +82,15 @@ class ZenohBus:
         except zenoh.ZError as e:
             text = str(e).split(" at /")[0]  # drop zenoh's Rust source location
             if "Unable to connect" in text or "Timeout" in text:
+                creds = (
+                    "without credentials: if the other side requires them, give --credentials"
+                    if link.auth is None
+                    else f"as {link.auth.user!r}: the other side may have refused them"
+                )
                 raise PeerUnreachableError(
                     f"no zenoh peer answered at {', '.join(link.connect)} within "
                     f"{link.connect_timeout:g} s; is the other side running and listening "
-                    f"there? ({text})"
+                    f"there? (this side connected {creds}) ({text})"
                 ) from None
             raise LinkError(f"cannot open the zenoh session ({link.describe()}): {text}") from None
         self._zenoh = zenoh

@@ -4,17 +4,23 @@ staleness limits that make the robot hold.
 Peer mode with multicast and gossip scouting off: nothing is discovered, every link is an
 endpoint written in the configuration, so the set-up works on networks that block multicast
 and never joins a stranger's session. One side listens (by default the controller, on
-`tcp/0.0.0.0:7447`), the other connects to it.
+`tcp/0.0.0.0:7447`), the other connects to it. With `auth` (transport/credentials.py) each
+side authenticates the other (zenoh usrpwd) and the controller lets only the operator
+publish hand commands (zenoh access control).
 """
 
 from __future__ import annotations
 
+import ipaddress
 import json
 import re
 from dataclasses import dataclass
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
 from unsnap.errors import ConfigError, check_range
+
+if TYPE_CHECKING:
+    from unsnap.teleop.transport.credentials import LinkAuth
 
 DEFAULT_PORT = 7447
 _ENDPOINT = re.compile(
@@ -47,6 +53,19 @@ def check_endpoint(endpoint: str, *, field: str) -> str:
     return endpoint.strip()
 
 
+def is_loopback(endpoint: str) -> bool:
+    """True when `endpoint` (already checked) names this machine only: 127.x.x.x, ::1 or
+    localhost. 0.0.0.0 (every interface) is not loopback."""
+    m = _ENDPOINT.match(endpoint.strip())
+    host = m["host"].strip("[]").lower() if m else ""
+    if host == "localhost":
+        return True
+    try:
+        return ipaddress.ip_address(host).is_loopback
+    except ValueError:  # a host name: it may resolve anywhere
+        return False
+
+
 @dataclass(frozen=True)
 class LinkConfig:
     """One side's zenoh session.
@@ -56,12 +75,14 @@ class LinkConfig:
     namespace: key-expression prefix of every topic; two cells on one network use two.
     connect_timeout [s]: how long opening keeps trying the `connect` endpoints before it
         fails with `PeerUnreachableError`.
+    auth: this side's credentials (`LinkAuth.load(path)`), or None for an open link.
     """
 
     listen: tuple[str, ...] = ()
     connect: tuple[str, ...] = ()
     namespace: str = "unsnap/cell0"
     connect_timeout: float = 5.0
+    auth: LinkAuth | None = None
 
     def __post_init__(self) -> None:
         object.__setattr__(self, "listen", tuple(self.listen))
@@ -93,6 +114,11 @@ class LinkConfig:
     def key(self, topic: str) -> str:
         return topic_key(self.namespace, topic)
 
+    @property
+    def loopback_only(self) -> bool:
+        """True when every endpoint is on this machine (nobody else can reach the link)."""
+        return all(is_loopback(e) for e in (*self.listen, *self.connect))
+
     def zenoh_settings(self) -> dict[str, Any]:
         """The zenoh configuration entries (path -> value) this side is opened with."""
         return {
@@ -105,6 +131,7 @@ class LinkConfig:
             # Fail opening (rather than return a session with no peer) when nothing answers.
             "connect/exit_on_failure": bool(self.connect),
             "listen/exit_on_failure": True,
+            **({} if self.auth is None else self.auth.zenoh_settings(self.namespace)),
         }
 
     def describe(self) -> str:
@@ -113,6 +140,11 @@ class LinkConfig:
             parts.append("listening on " + ", ".join(self.listen))
         if self.connect:
             parts.append("connecting to " + ", ".join(self.connect))
+        if self.auth is not None:
+            who = f"as {self.auth.user!r}"
+            if self.auth.operators:
+                who += f", hand commands from {', '.join(map(repr, self.auth.operators))} only"
+            parts.append(f"authenticated {who}")
         return "; ".join(parts)
 
 
