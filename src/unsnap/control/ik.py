@@ -25,6 +25,7 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass
+from operator import gt, mul, sub
 
 import numpy as np
 import scipy.linalg.lapack as lapack
@@ -153,10 +154,11 @@ class DifferentialIK:
         self._mid = 0.5 * (self._lo + self._hi)
         self._half = 0.5 * (self._hi - self._lo)
         self._zero = np.zeros(kinematics.n)
-        self._wcol = self._w[:, None].copy()
         self._eye6 = np.eye(6)
         self._damping_eye = c.damping * self._eye6  # lambda0^2 I, the undamped-case term
         self._J = np.zeros((6, kinematics.n))
+        self._Jp, self._Jr = self._J[:3], self._J[3:]  # row-block views: linear, angular
+        self._wr = float(wr)
         # Per-joint bounds as python floats for the per-step checks (same values).
         self._inv_vmax_l = self._inv_vmax.tolist()
         self._mid_l = self._mid.tolist()
@@ -195,7 +197,7 @@ class DifferentialIK:
         T = np.asarray(T_world_target, dtype=float)
         kin.update(q)
         J = self._J
-        kin.jacobian_into(J)
+        kin.jacobian_rows_into(self._Jp, self._Jr)
         tx, ty, tz = T[:3, 3].tolist()
         cx, cy, cz = kin.tcp_position_view.tolist()
         px, py, pz = tx - cx, ty - cy, tz - cz
@@ -212,11 +214,12 @@ class DifferentialIK:
         task_clamped = sp > 1.0 or sr > 1.0
         if task_clamped:
             dx *= 1.0 / max(sp, sr)
-        J *= self._wcol
+        self._Jr *= self._wr  # J_w = diag(1, 1, 1, w_r, w_r, w_r) J
         if q_posture is None or c.posture_gain == 0.0:
             z = self._zero
         else:
-            z = min(1.0, c.posture_gain * dt) * (np.asarray(q_posture, dtype=float) - q)
+            z = np.subtract(q_posture, q, dtype=float)
+            z *= min(1.0, c.posture_gain * dt)
 
         lam2 = c.damping
         dq, manip = self._solve(J, dx, z, lam2)
@@ -226,18 +229,12 @@ class DifferentialIK:
             lam2 = lam2 + c.singular_damping * (1.0 - manip / w0) ** 2
             dq, _ = self._solve(J, dx, z, lam2)
 
-        speeds = [abs(d) * v for d, v in zip(dq.tolist(), self._inv_vmax_l, strict=True)]
-        ratio = max(speeds) / dt
+        ratio = max(map(mul, map(abs, dq.tolist()), self._inv_vmax_l)) / dt
         velocity_scaled = ratio > 1.0
         if velocity_scaled:
             dq *= 1.0 / ratio
         q_new = q + dq
-        joint_limited = any(
-            [
-                abs(a - m) > h
-                for a, m, h in zip(q_new.tolist(), self._mid_l, self._half_l, strict=True)
-            ]
-        )
+        joint_limited = any(map(gt, map(abs, map(sub, q_new.tolist(), self._mid_l)), self._half_l))
         if joint_limited:
             dq = self._limit_position(q, J, dx, z, dq, lam2, dt)
             q_new = q + dq

@@ -124,6 +124,11 @@ class ArmKinematics:
             J[:3] = self._jp
             J[3:] = self._jr
 
+    def jacobian_rows_into(self, jp: F64, jr: F64) -> None:
+        """Fill jp (3, 7) [m/rad] and jr (3, 7) [rad/rad], C-contiguous, with the linear
+        and angular rows of the TCP Jacobian at the last `update`."""
+        mujoco.mj_jacSite(self.model, self.data, jp, jr, self._tcp)
+
     def fk(self, q: ArrayLike) -> F64:
         """(4, 4) T_world_tcp at joints q (7,) [rad]."""
         self.update(q)
