@@ -116,15 +116,11 @@ ESCAPED = {
 }
 """Packets the property tests found to raise something other than MessageError (in
 teleop/transport/schema.py read_envelope: RecursionError from json.loads; codec.py
-number_in / array_in and the envelope's stamp: OverflowError from float())."""
+number_in / array_in and the envelope's stamp: OverflowError from float()); now each a
+MessageError."""
 
 
-@pytest.mark.xfail(
-    strict=True,
-    raises=(RecursionError, OverflowError),
-    reason="issue #18: the decoder lets RecursionError/OverflowError through (transport "
-    "code is another change's; remove this mark when it raises MessageError)",
-)
 @pytest.mark.parametrize("case", sorted(ESCAPED))
 def test_packets_the_property_tests_found_raise_message_error(case):
-    _decode(HAND_COMMAND, ESCAPED[case])
+    with pytest.raises(MessageError):
+        HAND_COMMAND.decode(ESCAPED[case])

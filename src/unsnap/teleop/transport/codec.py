@@ -35,7 +35,7 @@ def array_in(value: Any, *, shape: tuple[int, ...] | None, field: str, schema: s
     """The inverse of `array_out`: a float64 array of `shape` (None: any shape)."""
     try:
         a = np.asarray(value, dtype=float)
-    except (TypeError, ValueError):
+    except (TypeError, ValueError, OverflowError, RecursionError):
         raise MessageError("expected an array of numbers", schema=schema, field=field) from None
     if shape is not None and a.shape != shape:
         raise MessageError(f"expected shape {shape}, got {a.shape}", schema=schema, field=field)
@@ -56,7 +56,10 @@ def number_in(body: Mapping[str, Any], key: str, *, schema: str, finite: bool = 
     v = get(body, key, schema=schema)
     if isinstance(v, bool) or not isinstance(v, int | float):
         raise MessageError(f"expected a number, got {v!r}", schema=schema, field=key)
-    f = float(v)
+    try:
+        f = float(v)
+    except OverflowError:  # an integer beyond float
+        raise MessageError("must be finite", schema=schema, field=key) from None
     if finite and not math.isfinite(f):
         raise MessageError("must be finite", schema=schema, field=key)
     return f

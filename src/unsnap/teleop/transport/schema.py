@@ -20,6 +20,7 @@ On the wire a message is one UTF-8 JSON object:
 from __future__ import annotations
 
 import json
+import math
 from collections.abc import Callable
 from dataclasses import dataclass
 from typing import Any, Generic, TypeVar
@@ -55,6 +56,8 @@ def read_envelope(data: bytes) -> Envelope:
         obj = json.loads(data)
     except (UnicodeDecodeError, ValueError) as e:
         raise MessageError(f"not a JSON message ({e})") from None
+    except RecursionError:  # arrays or objects nested deeper than the parser's stack
+        raise MessageError("not a JSON message (nested too deep)") from None
     if not isinstance(obj, dict):
         raise MessageError("a message must be a JSON object")
     schema = obj.get("schema")
@@ -63,6 +66,12 @@ def read_envelope(data: bytes) -> Envelope:
     stamp = obj.get("stamp")
     if isinstance(stamp, bool) or not isinstance(stamp, int | float):
         raise MessageError(f"expected a number, got {stamp!r}", schema=schema, field="stamp")
+    try:
+        stamp = float(stamp)
+    except OverflowError:  # an integer beyond float
+        raise MessageError("must be finite", schema=schema, field="stamp") from None
+    if not math.isfinite(stamp):
+        raise MessageError("must be finite", schema=schema, field="stamp")
     sender = obj.get("sender")
     if not isinstance(sender, str):
         raise MessageError("missing or non-string", schema=schema, field="sender")
@@ -73,7 +82,7 @@ def read_envelope(data: bytes) -> Envelope:
         schema=schema,
         version=_int(obj, "version", schema),
         seq=_int(obj, "seq", schema),
-        stamp=float(stamp),
+        stamp=stamp,
         sender=sender,
         reply_to=_int(obj, "reply_to", schema) if "reply_to" in obj else -1,
         body=body,
