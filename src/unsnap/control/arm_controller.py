@@ -367,14 +367,19 @@ class ArmController:
     def _wrench_at_tcp(self, w: F64) -> F64:
         """Move the torque's reference point from the mount to the TCP (world frame)."""
         R = self.safety.limiter.R
-        r = R.dot(self._r_ft_tcp)  # mount -> TCP
-        f = w[:3]
-        out = w.copy()
+        rx, ry, rz = R.dot(self._r_ft_tcp).tolist()  # mount -> TCP
+        fx, fy, fz, tx, ty, tz = w.tolist()
         # tau_tcp = tau_mount + (p_mount - p_tcp) x f = tau_mount - r x f
-        out[3] -= r[1] * f[2] - r[2] * f[1]
-        out[4] -= r[2] * f[0] - r[0] * f[2]
-        out[5] -= r[0] * f[1] - r[1] * f[0]
-        return out
+        return np.array(
+            (
+                fx,
+                fy,
+                fz,
+                tx - (ry * fz - rz * fy),
+                ty - (rz * fx - rx * fz),
+                tz - (rx * fy - ry * fx),
+            )
+        )
 
     def _shortfall(self, q: F64, T_cmd: F64) -> tuple[float, float]:
         """IK error to the command after the step [m], [rad]; pulls the command back within
