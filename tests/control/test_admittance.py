@@ -18,8 +18,10 @@ from unsnap.control.admittance import (
     discretise,
     shape_wrench,
 )
+from unsnap.control.defaults import default_admittance
+from unsnap.control.fast_so3 import exp_rotvec
 from unsnap.errors import ConfigError
-from unsnap.geometry.se3 import make_transform, matrix_to_rotvec
+from unsnap.geometry.se3 import make_transform, matrix_to_rotvec, rotvec_to_matrix
 
 DT = 0.001
 
@@ -233,3 +235,55 @@ def test_apply_correction_adds_translation_and_rotates_about_world_axes():
     np.testing.assert_allclose(T[:3, 3], [0.11, 0.2, 0.28])
     np.testing.assert_allclose(matrix_to_rotvec(T[:3, :3]), [0, 0, 0.1], atol=1e-12)
     np.testing.assert_array_equal(apply_correction(T_hat, np.zeros(6)), T_hat)
+
+
+def _apply_correction_numpy(T_world_hat, x):
+    """The numpy formulation `apply_correction` had before it went to python floats."""
+    T = np.array(T_world_hat, dtype=float)
+    c = np.asarray(x, dtype=float)
+    T[:3, 3] += c[:3]
+    if np.any(c[3:] != 0.0):
+        T[:3, :3] = exp_rotvec(*c[3:].tolist()) @ T[:3, :3]
+    return T
+
+
+def _shape_wrench_numpy(w, config):
+    w = np.asarray(w, dtype=float)
+    out = np.zeros(6)
+    for sl, dead, sat in (
+        (slice(0, 3), config.force_deadband, config.force_saturation),
+        (slice(3, 6), config.torque_deadband, config.torque_saturation),
+    ):
+        n = math.sqrt(float(w[sl][0] ** 2 + w[sl][1] ** 2 + w[sl][2] ** 2))
+        m = min(max(n - dead, 0.0), sat)
+        out[sl] = w[sl] * (m / n if m > 0.0 else 0.0)
+    return out
+
+
+def test_float_paths_equal_the_numpy_formulas_bit_for_bit():
+    rng = np.random.default_rng(4)
+    cfg = default_admittance()
+    f = AdmittanceFilter(cfg, DT)
+    x, v = np.zeros(6), np.zeros(6)
+    c = np.empty((6, 6))  # a11, a12, a21, a22, b1, b2 per axis
+    for i in range(6):
+        Ad, Bd = discretise(
+            float(cfg.mass[i]),
+            float(cfg.damping[i]),
+            float(cfg.stiffness[i]),
+            DT,
+            cfg.discretisation,
+        )
+        c[i] = (Ad[0, 0], Ad[0, 1], Ad[1, 0], Ad[1, 1], Bd[0], Bd[1])
+    for k in range(300):
+        T_hat = make_transform(rotvec_to_matrix(rng.normal(size=3)), rng.normal(size=3))
+        corr = rng.normal(scale=0.01, size=6) if k % 3 else np.r_[rng.normal(size=3), 0, 0, 0]
+        np.testing.assert_array_equal(
+            apply_correction(T_hat, corr), _apply_correction_numpy(T_hat, corr)
+        )
+        w = rng.normal(scale=[20, 20, 20, 2, 2, 2]) * (k % 4 != 0)
+        fs = _shape_wrench_numpy(w, cfg)
+        np.testing.assert_array_equal(shape_wrench(w, cfg), fs)
+        x, v = c[:, 0] * x + c[:, 1] * v + c[:, 4] * fs, c[:, 2] * x + c[:, 3] * v + c[:, 5] * fs
+        np.testing.assert_array_equal(f.step(w), x)
+        np.testing.assert_array_equal(f.v, v)

@@ -187,14 +187,19 @@ def discretise(
 
 def shape_wrench(wrench: ArrayLike, config: AdmittanceConfig) -> F64:
     """(6,) -> (6,): soft deadband then norm saturation, separately on force and torque."""
-    fx, fy, fz, tx, ty, tz = np.asarray(wrench, dtype=float).tolist()
+    return np.array(_shape(np.asarray(wrench, dtype=float).tolist(), config))
+
+
+def _shape(wrench: list[float], config: AdmittanceConfig) -> list[float]:
+    """`shape_wrench` on python floats (6 in, 6 out)."""
+    fx, fy, fz, tx, ty, tz = wrench
     nf = math.sqrt(fx * fx + fy * fy + fz * fz)
     nt = math.sqrt(tx * tx + ty * ty + tz * tz)
     mf = min(max(nf - config.force_deadband, 0.0), config.force_saturation)
     mt = min(max(nt - config.torque_deadband, 0.0), config.torque_saturation)
     sf = mf / nf if mf > 0.0 else 0.0
     st = mt / nt if mt > 0.0 else 0.0
-    return np.array((fx * sf, fy * sf, fz * sf, tx * st, ty * st, tz * st))
+    return [fx * sf, fy * sf, fz * sf, tx * st, ty * st, tz * st]
 
 
 class AdmittanceFilter:
@@ -241,13 +246,13 @@ class AdmittanceFilter:
         """Advance one step with the external wrench (6,) [N, N m], world frame, about the
         TCP; deadband and saturation are applied unless `shaped` says it already was.
         Returns the new correction x (6,) [m, rad] (a copy)."""
-        f = np.asarray(wrench, dtype=float) if shaped else shape_wrench(wrench, self.config)
-        xs, vs = self._x, self._v
+        f = np.asarray(wrench, dtype=float).tolist()
+        if not shaped:
+            f = _shape(f, self.config)
         nx, nv = [0.0] * 6, [0.0] * 6
-        for i, (fi, (a11, a12, a21, a22, b1, b2)) in enumerate(
-            zip(f.tolist(), self._coeffs, strict=True)
+        for i, (fi, xi, vi, (a11, a12, a21, a22, b1, b2)) in enumerate(
+            zip(f, self._x, self._v, self._coeffs, strict=True)
         ):
-            xi, vi = xs[i], vs[i]
             nx[i] = a11 * xi + a12 * vi + b1 * fi
             nv[i] = a21 * xi + a22 * vi + b2 * fi
         self._x, self._v = nx, nv
@@ -257,10 +262,16 @@ class AdmittanceFilter:
 def apply_correction(T_world_hat: ArrayLike, x: ArrayLike) -> F64:
     """x_ref = x_hat (+) x: T (4, 4) with the translation x[:3] [m] added and the rotation
     vector x[3:] [rad] applied on the left (about world axes, through the TCP)."""
-    T = np.array(T_world_hat, dtype=float)
-    c = np.asarray(x, dtype=float)
-    T[:3, 3] += c[:3]
-    _, _, _, rx, ry, rz = c.tolist()
+    Th = np.asarray(T_world_hat, dtype=float)
+    if Th.shape != (4, 4):
+        raise ValueError(f"T_world_hat must be (4, 4), got {Th.shape}")
+    dx, dy, dz, rx, ry, rz = np.asarray(x, dtype=float).tolist()
+    # Built from python floats (the same additions as numpy's), one array at the end.
+    (r00, r01, r02, px), (r10, r11, r12, py), (r20, r21, r22, pz), (b0, b1, b2, b3) = Th.tolist()
     if rx != 0.0 or ry != 0.0 or rz != 0.0:
-        T[:3, :3] = exp_rotvec(rx, ry, rz).dot(T[:3, :3])
-    return T
+        r00, r01, r02, r10, r11, r12, r20, r21, r22 = (
+            exp_rotvec(rx, ry, rz).dot(Th[:3, :3]).ravel().tolist()
+        )
+    return np.array(
+        (r00, r01, r02, px + dx, r10, r11, r12, py + dy, r20, r21, r22, pz + dz, b0, b1, b2, b3)
+    ).reshape(4, 4)
