@@ -93,6 +93,12 @@ def test_the_controllers_credentials_become_usrpwd_and_a_default_deny_acl(tmp_pa
     assert all(r["permission"] == "allow" for r in acl["rules"])
     assert not any("put" in r["messages"] and "ingress" in r["flows"] for r in acl["rules"][1:])
     assert "hand commands from 'operator' only" in link.describe()
+    # Written out for a log, the password is not.
+    assert "secret" not in zenoh_config_json(link) and "***" in zenoh_config_json(link)
+    assert (
+        json.loads(zenoh_config_json(link, redact=False))["transport"]["auth"]["usrpwd"]["password"]
+        == "secret"
+    )
 
 
 def test_an_operator_station_authenticates_without_an_acl(tmp_path):

@@ -4,8 +4,13 @@ hand is re-anchored to the held pose (the first target after the resume is the o
 the loss), the commanded TCP makes no jump, the mount stays under 150 N, and the session
 succeeds.
 
-It waits on the lines the controller prints (phases, link losses and resumes), never on
-wall-clock time, so it runs the same with both cores busy; its wall time is printed."""
+It waits on the lines the controller prints (phases, link losses and resumes) and on the
+session time in its robot-state messages, never on wall-clock time, so it runs the same
+with both cores busy (the simulation then runs slower than real time); its wall time is
+printed. Each kill comes 0.5 s of session time into the pull or 0.3 s after the last
+resume: after the controller's 0.3 s mode blend into the pull (a hold that interrupts
+that blend leaves a few mm of it to finish after the resume: the controller's, not the
+link's)."""
 
 import json
 import signal
@@ -15,6 +20,10 @@ import numpy as np
 import pytest
 
 from unsnap.teleop.recorder import load_episode
+from unsnap.teleop.transport.bus import ZenohBus
+from unsnap.teleop.transport.channels import Inbox
+from unsnap.teleop.transport.config import LinkConfig
+from unsnap.teleop.transport.messages import ROBOT_STATE
 
 from .ports import free_port
 from .procs import start, stop, wait_line
@@ -25,6 +34,14 @@ NS = "unsnap/restarts"
 T = r"t=(\d+\.\d+) s"
 RESTARTS = 5
 JUMP_WINDOW = 0.2  # [s] a target step of a few mm shows in full within this (2 m/s^2 limit)
+
+
+def _until(states, t, proc):
+    """Wait until the controller's robot state reaches session time `t` [s]."""
+    seen = None
+    while seen is None or seen.value.t < t:
+        seen = states.wait_newer(seen, 1.0) or seen
+        assert proc.poll() is None, "the controller ended first"
 
 
 def _operator(ep, log, seed):
@@ -49,9 +66,14 @@ def test_operator_killed_and_restarted_mid_pull_five_times(tmp_path):
     )
     ops = [_operator(ep, tmp_path / "op0.log", 0)]
     losses, resumes = [], []
+    watcher = None
     try:
-        _, n = wait_line(log, rf"^{T}: phase pull\b", ctrl)
+        watcher = ZenohBus(LinkConfig(connect=(ep,), namespace=NS, connect_timeout=60.0))
+        states = Inbox(watcher, f"{NS}/state", ROBOT_STATE)
+        m, n = wait_line(log, rf"^{T}: phase pull\b", ctrl)
+        next_kill = float(m[1]) + 0.5
         for k in range(1, RESTARTS + 1):
+            _until(states, next_kill, ctrl)
             ops[-1].send_signal(signal.SIGKILL)
             ops[-1].wait(10)
             m, n = wait_line(log, rf"^{T}, phase (.+?): operator link lost", ctrl, after=n)
@@ -59,10 +81,11 @@ def test_operator_killed_and_restarted_mid_pull_five_times(tmp_path):
             ops.append(_operator(ep, tmp_path / f"op{k}.log", k))
             m, n = wait_line(log, rf"^{T}, phase (.+?): operator link resumed", ctrl, after=n)
             resumes.append((float(m[1]), m[2]))
-            # Let the restarted operator drive the pull a little before the next kill.
-            time.sleep(0.3)
+            next_kill = float(m[1]) + 0.3  # the restarted operator drives the pull a little
         code = ctrl.wait(600)
     finally:
+        if watcher is not None:
+            watcher.close()
         for p in ops:
             stop(p)
         stop(ctrl)

@@ -204,10 +204,15 @@ class FreshnessConfig:
             )
 
 
-def zenoh_config_json(link: LinkConfig) -> str:
-    """The settings as one JSON5 document (for logs and `zenoh.Config.from_json5`)."""
+def zenoh_config_json(link: LinkConfig, *, redact: bool = True) -> str:
+    """The settings as one JSON5 document (for logs and `zenoh.Config.from_json5`); the
+    password is written as "***" unless `redact` is False."""
     tree: dict[str, Any] = {}
-    for path, value in link.zenoh_settings().items():
+    settings = link.zenoh_settings()
+    usrpwd = settings.get("transport/auth/usrpwd")
+    if redact and usrpwd is not None:
+        settings["transport/auth/usrpwd"] = {**usrpwd, "password": "***"}
+    for path, value in settings.items():
         node = tree
         *parents, leaf = path.split("/")
         for p in parents:
