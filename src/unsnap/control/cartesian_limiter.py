@@ -223,14 +223,15 @@ class CartesianLimiter:
         self.speed_limited = s1 or s2
         self.accel_limited = a1 or a2
         vx, vy, vz = self.v
-        self.p = np.array((px + vx * dt, py + vy * dt, pz + vz * dt))
+        nx, ny, nz = px + vx * dt, py + vy * dt, pz + vz * dt
+        self.p = np.array((nx, ny, nz))
         wx, wy, wz = self.w
         if wx != 0.0 or wy != 0.0 or wz != 0.0:
             self.R = exp_rotvec(wx * dt, wy * dt, wz * dt).dot(self.R)
-        out = _EYE4.copy()
-        out[:3, :3] = self.R
-        out[:3, 3] = self.p
-        return out
+        (r00, r01, r02), (r10, r11, r12), (r20, r21, r22) = self.R.tolist()
+        return np.array(
+            (r00, r01, r02, nx, r10, r11, r12, ny, r20, r21, r22, nz, 0.0, 0.0, 0.0, 1.0)
+        ).reshape(4, 4)
 
 
 def _remove_against(
