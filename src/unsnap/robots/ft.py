@@ -12,6 +12,7 @@ from numpy.typing import ArrayLike
 from unsnap.geometry.se3 import F64
 
 GRAVITY = np.array([0.0, 0.0, -9.81])  # [m/s^2] world frame
+_G = tuple(GRAVITY.tolist())
 
 
 @dataclass
@@ -32,11 +33,17 @@ class ToolLoadCompensation:
 
     def weight_wrench(self, R_world_sensor: ArrayLike) -> F64:
         """(6,) the tool's weight as a wrench on the flange, in the sensor frame."""
-        R = np.asarray(R_world_sensor, dtype=float)
-        f = R.T @ (self.mass * GRAVITY)
-        cx, cy, cz = self.com
-        fx, fy, fz = f
-        # com x f, written out: np.cross costs ~50 us here, this ~2 us
+        # R^T (m g) and com x f on python floats (numpy's small-array calls cost more than
+        # the arithmetic here, which runs every control tick)
+        r00, r01, r02, r10, r11, r12, r20, r21, r22 = (
+            np.asarray(R_world_sensor, dtype=float).ravel().tolist()
+        )
+        m = float(self.mass)
+        gx, gy, gz = m * _G[0], m * _G[1], m * _G[2]
+        fx = r00 * gx + r10 * gy + r20 * gz
+        fy = r01 * gx + r11 * gy + r21 * gz
+        fz = r02 * gx + r12 * gy + r22 * gz
+        cx, cy, cz = np.asarray(self.com, dtype=float).tolist()
         return np.array([fx, fy, fz, cy * fz - cz * fy, cz * fx - cx * fz, cx * fy - cy * fx])
 
     def compensate(self, wrench_mount: ArrayLike, R_world_sensor: ArrayLike) -> F64:

@@ -7,6 +7,7 @@ truth (body poses, exact mount wrenches) for metrics. `SimArm` and `SimGripper` 
 
 from __future__ import annotations
 
+import math
 from collections.abc import Callable
 
 import mujoco
@@ -88,6 +89,7 @@ class SimArm(_SimConnection, Robot):
         self._act = _ids(m, mujoco.mjtObj.mjOBJ_ACTUATOR, [prefix + j for j in JOINT_NAMES])
         self._fadr = m.sensor_adr[_ids(m, mujoco.mjtObj.mjOBJ_SENSOR, [prefix + "ft_force"])[0]]
         self._tadr = m.sensor_adr[_ids(m, mujoco.mjtObj.mjOBJ_SENSOR, [prefix + "ft_torque"])[0]]
+        self._ft_idx = np.r_[self._fadr : self._fadr + 3, self._tadr : self._tadr + 3]
         self.ft_site = prefix + "ft"
         self.tcp_site = prefix + "tcp"
         self._limits = cell.config.arm_params.limits()
@@ -137,8 +139,8 @@ class SimArm(_SimConnection, Robot):
         d = self._cell.data
         return ArmState(
             t=float(d.time),
-            q=d.qpos[self._qadr].copy(),
-            dq=d.qvel[self._vadr].copy(),
+            q=d.qpos[self._qadr],  # fancy indexing copies
+            dq=d.qvel[self._vadr],
             q_cmd=self.setpoint.copy(),
             wrench_mount=self._cell.noisy(self.exact_mount_wrench()),
         )
@@ -161,13 +163,14 @@ class SimArm(_SimConnection, Robot):
                 rejected=True,
                 reason=reason + "; holding position",
             )
-        sent = np.clip(req, self._limits.lower, self._limits.upper)
+        # np.minimum/maximum: what np.clip gives, in half its time on 7 values
+        sent = np.minimum(np.maximum(req, self._limits.lower), self._limits.upper)
         clipped = sent != req
         assert self._block is not None
         now = float(self._cell.data.time)
         dtg = now - self._t_goal
         if 0.0 < dtg <= GOAL_STREAM_GAP:
-            vg = np.clip((sent - self.goal) / dtg, -self._vmax, self._vmax)
+            vg = np.minimum(np.maximum((sent - self.goal) / dtg, -self._vmax), self._vmax)
         else:
             vg = np.zeros(7)
         self._block.vgoal[self._sl] = vg
@@ -190,11 +193,10 @@ class SimArm(_SimConnection, Robot):
         MuJoCo's force/torque sensors report what the parent (the flange) applies to the
         child (the gripper); the tool-on-flange wrench is its negative.
         """
-        s = self._cell.data.sensordata
-        return -np.concatenate([s[self._fadr : self._fadr + 3], s[self._tadr : self._tadr + 3]])
+        return -self._cell.data.sensordata[self._ft_idx]
 
     def joint_positions(self) -> F64:
-        return self._cell.data.qpos[self._qadr].copy()
+        return self._cell.data.qpos[self._qadr]  # a copy (fancy indexing)
 
     def hold(self) -> JointCommandResult:
         """Stop now: setpoint and goal at the measured joints, setpoint velocity zero."""
@@ -230,6 +232,7 @@ class _SetpointBlock:
         self.vgoal = np.zeros(n)
         self.vmax = np.concatenate([a._vmax for a in arms])
         self.ff = np.concatenate([a._ff for a in arms])
+        self._vmax, self._ff = self.vmax.tolist(), self.ff.tolist()
         self.act = np.concatenate([a._act for a in arms])
         self.data = data
         self.moving = False
@@ -239,19 +242,30 @@ class _SetpointBlock:
     def advance(self, dt: float) -> None:
         if not self.moving:
             return
-        e = self.goal - self.sp
-        ae = np.abs(e)
-        brake = np.minimum(np.sqrt((2.0 * JOINT_ACCEL) * ae), ae / dt)
-        v_des = np.clip(self.vgoal + np.copysign(brake, e), -self.vmax, self.vmax)
-        dv_max = JOINT_ACCEL * dt
-        v = self.v + np.clip(v_des - self.v, -dv_max, dv_max)
-        step = v * dt
-        # Arrive (and stop) only at a goal that is itself at rest.
-        arrive = (np.abs(step) >= ae) & (self.vgoal == 0.0)
-        self.sp[:] = np.where(arrive, self.goal, self.sp + step)
-        self.v[:] = np.where(arrive, 0.0, v)
-        self.data.ctrl[self.act] = self.sp + self.ff * self.v
-        self.moving = not bool(arrive.all())
+        # on python floats: 14 joints, and numpy's per-call cost would exceed the arithmetic
+        a2, dv_max = 2.0 * JOINT_ACCEL, JOINT_ACCEL * dt
+        sp, v = self.sp.tolist(), self.v.tolist()
+        ctrl = [0.0] * len(sp)
+        moving = False
+        for j, (g, s, vj, vg, vm, ff) in enumerate(
+            zip(self.goal.tolist(), sp, v, self.vgoal.tolist(), self._vmax, self._ff, strict=True)
+        ):
+            e = g - s
+            ae = abs(e)
+            brake = min(math.sqrt(a2 * ae), ae / dt)
+            v_des = min(max(vg + math.copysign(brake, e), -vm), vm)
+            vn = vj + min(max(v_des - vj, -dv_max), dv_max)
+            step = vn * dt
+            # Arrive (and stop) only at a goal that is itself at rest.
+            if abs(step) >= ae and vg == 0.0:
+                sp[j], v[j] = g, 0.0
+            else:
+                sp[j], v[j] = s + step, vn
+                moving = True
+            ctrl[j] = sp[j] + ff * v[j]
+        self.sp[:], self.v[:] = sp, v
+        self.data.ctrl[self.act] = ctrl
+        self.moving = moving
 
 
 class SimGripper(_SimConnection, Gripper):
@@ -268,6 +282,8 @@ class SimGripper(_SimConnection, Gripper):
         self._vadr = m.jnt_dofadr[jids]
         self._act = _ids(m, mujoco.mjtObj.mjOBJ_ACTUATOR, fingers)
         self._act0, self._act1 = int(self._act[0]), int(self._act[1])
+        self._q0, self._q1 = int(self._qadr[0]), int(self._qadr[1])
+        self._v0, self._v1 = int(self._vadr[0]), int(self._vadr[1])
         self.max_width = HANDE.stroke
         self.min_force, self.max_force = HANDE.grip_force_range
         self.max_speed = HANDE.max_speed
@@ -297,14 +313,15 @@ class SimGripper(_SimConnection, Gripper):
         return r
 
     def width(self) -> float:
-        return float(np.sum(self._cell.data.qpos[self._qadr]))
+        q = self._cell.data.qpos
+        return float(q[self._q0] + q[self._q1])
 
     def read_state(self) -> GripperState:
         if not self._connected:
             raise NotConnectedError(f"sim gripper {self.name!r} is disconnected")
         d = self._cell.data
         w = self.width()
-        speed = float(np.abs(d.qvel[self._vadr]).max())
+        speed = max(abs(float(d.qvel[self._v0])), abs(float(d.qvel[self._v1])))
         travelling = self.setpoint_width != self.target_width
         moving = travelling or speed > 2e-3
         # Stopped short of the goal while squeezing: the fingers are on an object.
