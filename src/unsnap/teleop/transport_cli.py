@@ -182,7 +182,9 @@ def controller(
         typer.Option(
             min=0.1,
             max=3600.0,
-            help="Stop the session (robot holding) after the operator is gone this long (s).",
+            help="End the session as operator_lost (robot holding) after the operator is gone "
+            "this long (s of session time: a loaded machine runs the simulation slower than "
+            "real time).",
         ),
     ] = 10.0,
     max_age: Annotated[
