@@ -126,7 +126,7 @@ class SimBackend:
         if not self.ground_truth:
             return None
         a = self.cell.arms[arm]
-        return a.exact_mount_wrench(), self.cell.T_world_site(a.ft_site)[:3, :3]
+        return a.exact_mount_wrench(), self.cell.R_world_site(a.ft_site)
 
 
 @dataclass

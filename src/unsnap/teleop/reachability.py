@@ -8,7 +8,9 @@ tolerance without ending on a joint limit. This is the same IK the controller ru
 
 from __future__ import annotations
 
+import hashlib
 import math
+from collections import OrderedDict
 
 import numpy as np
 
@@ -37,6 +39,21 @@ def converge(
     return False, q
 
 
+# Answers of `reachable_mask` by their inputs: the trials of an experiment in one worker
+# process ask the same question (the same arm, start joints and candidates) each time, and
+# the IK takes about a second per arm.
+_CACHE: OrderedDict[bytes, np.ndarray] = OrderedDict()
+CACHE_SIZE = 16
+
+
+def _key(kin: ArmKinematics, q_start: F64, T: F64, pregrasp_distance: float) -> bytes:
+    h = hashlib.sha256()
+    for a in (kin.T_world_base, np.asarray(q_start, dtype=float), np.asarray(T, dtype=float)):
+        h.update(np.ascontiguousarray(a).tobytes())
+    h.update(repr((kin.params, float(pregrasp_distance), T.shape)).encode())
+    return h.digest()
+
+
 def reachable_mask(
     kin: ArmKinematics,
     q_start: F64,
@@ -44,7 +61,24 @@ def reachable_mask(
     *,
     pregrasp_distance: float,
 ) -> np.ndarray:
-    """(n,) bool for (n, 4, 4) TCP candidates."""
+    """(n,) bool for (n, 4, 4) TCP candidates (remembered for the same arm, start joints,
+    candidates and pre-grasp distance)."""
+    T_all = np.asarray(T_world_tcp, dtype=float)
+    key = _key(kin, q_start, T_all, pregrasp_distance)
+    hit = _CACHE.get(key)
+    if hit is not None:
+        _CACHE.move_to_end(key)
+        return hit.copy()
+    out = _reachable(kin, q_start, T_all, pregrasp_distance)
+    _CACHE[key] = out.copy()
+    while len(_CACHE) > CACHE_SIZE:
+        _CACHE.popitem(last=False)
+    return out
+
+
+def _reachable(
+    kin: ArmKinematics, q_start: F64, T_world_tcp: F64, pregrasp_distance: float
+) -> np.ndarray:
     ik = DifferentialIK(kin)
     out = np.zeros(len(T_world_tcp), dtype=bool)
     for i, T in enumerate(np.asarray(T_world_tcp, dtype=float)):

@@ -460,5 +460,9 @@ class SimCell:
         T[3, 3] = 1.0
         return T
 
+    def R_world_site(self, name: str) -> F64:
+        """(3, 3) orientation of site `name` in the world (a copy)."""
+        return self.data.site_xmat[self._id(mujoco.mjtObj.mjOBJ_SITE, name)].reshape(3, 3).copy()
+
     def site_quat(self, name: str) -> F64:
         return matrix_to_quat(self.data.site(name).xmat.reshape(3, 3))

@@ -1,0 +1,57 @@
+"""Reachable grasp candidates: the IK's answer, remembered by its inputs."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+from unsnap.control.kinematics import ArmKinematics
+from unsnap.teleop import reachability
+
+
+@pytest.fixture
+def arm() -> tuple[ArmKinematics, np.ndarray, np.ndarray]:
+    kin = ArmKinematics(np.eye(4))
+    q = np.array([0.0, 0.5, 0.0, -1.2, 0.0, 0.8, 0.0])
+    kin.update(q)
+    near = kin.T_world_tcp().copy()
+    near[:3, 3] += [0.03, 0.0, -0.02]  # a few centimetres from the TCP: reachable
+    far = near.copy()
+    far[:3, 3] = [3.0, 0.0, 0.5]  # 3 m away: beyond the arm's 0.82 m reach
+    return kin, q, np.stack([near, far])
+
+
+def test_the_mask_is_the_iks_answer_and_is_remembered(arm, monkeypatch) -> None:
+    kin, q, T = arm
+    reachability._CACHE.clear()
+    calls = []
+    real = reachability._reachable
+
+    def counted(*a, **k):
+        calls.append(1)
+        return real(*a, **k)
+
+    monkeypatch.setattr(reachability, "_reachable", counted)
+    first = reachability.reachable_mask(kin, q, T, pregrasp_distance=0.05)
+    assert first.tolist() == [True, False]
+    first[:] = False  # the caller's copy: the remembered answer is not changed
+    again = reachability.reachable_mask(kin, q, T, pregrasp_distance=0.05)
+    assert again.tolist() == [True, False] and len(calls) == 1
+    # any input that differs asks the IK again
+    reachability.reachable_mask(kin, q + 1e-9, T, pregrasp_distance=0.05)
+    reachability.reachable_mask(kin, q, T, pregrasp_distance=0.06)
+    T2 = T.copy()
+    T2[0, 0, 3] += 1e-9
+    reachability.reachable_mask(kin, q, T2, pregrasp_distance=0.05)
+    T_base = np.eye(4)
+    T_base[0, 3] = 0.5  # the same arm mounted 0.5 m along x
+    reachability.reachable_mask(ArmKinematics(T_base), q, T, pregrasp_distance=0.05)
+    assert len(calls) == 5
+
+
+def test_the_memory_is_bounded(arm) -> None:
+    kin, q, T = arm
+    reachability._CACHE.clear()
+    for i in range(reachability.CACHE_SIZE + 3):
+        reachability.reachable_mask(kin, q, T[:1], pregrasp_distance=0.05 + 1e-3 * i)
+    assert len(reachability._CACHE) == reachability.CACHE_SIZE
