@@ -7,10 +7,8 @@ from __future__ import annotations
 
 import json
 from pathlib import Path
-from zipfile import BadZipFile
 
 import numpy as np
-import pytest
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
@@ -36,18 +34,9 @@ def _load(path: Path) -> None:
     assert all(isinstance(v, np.ndarray) for v in ep.series.values())
 
 
-# What load_episode lets through today (teleop/recorder.py is another change's: these
-# tests are pinned until it answers with ConfigError; a fix makes them XPASS, which fails
-# them under strict=True, as a reminder to remove the mark).
-_KNOWN = pytest.mark.xfail(
-    strict=True,
-    raises=(ValueError, TypeError, AttributeError, KeyError, OSError, EOFError, BadZipFile),
-    reason="issue #18: load_episode raises json/np.load errors, not ConfigError",
-)
 ONE_BUG = settings(PROPERTY_SETTINGS, report_multiple_bugs=False)  # not an ExceptionGroup
 
 
-@_KNOWN
 @ONE_BUG
 @given(data=st.binary(max_size=200))
 def test_any_metadata_bytes_give_an_episode_or_a_config_error(tmp_path_factory, data):
@@ -56,7 +45,6 @@ def test_any_metadata_bytes_give_an_episode_or_a_config_error(tmp_path_factory, 
     _load(p)
 
 
-@_KNOWN
 @ONE_BUG
 @given(data=st.data())
 def test_broken_metadata_gives_an_episode_or_a_config_error(tmp_path_factory, data):
@@ -65,7 +53,6 @@ def test_broken_metadata_gives_an_episode_or_a_config_error(tmp_path_factory, da
     _load(p)
 
 
-@_KNOWN
 @ONE_BUG
 @given(data=st.binary(max_size=200), cut=st.integers(0, 4000))
 def test_npz_bytes_or_a_cut_short_npz_give_an_episode_or_a_config_error(
@@ -77,7 +64,6 @@ def test_npz_bytes_or_a_cut_short_npz_give_an_episode_or_a_config_error(
     _load(p)
 
 
-@_KNOWN
 @ONE_BUG
 @given(meta=st.binary(max_size=100), chunk=st.binary(max_size=100), which=st.booleans())
 def test_a_killed_recordings_chunks_with_any_bytes_give_an_episode_or_a_config_error(

@@ -30,10 +30,12 @@ import os
 import shutil
 import tempfile
 import time
+import zlib
 from collections.abc import Callable
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any, Protocol
+from zipfile import BadZipFile
 
 import numpy as np
 
@@ -260,17 +262,102 @@ def _json_default(o: Any) -> Any:
     raise TypeError(f"not JSON serialisable: {type(o).__name__}")
 
 
-def _load_parts(d: Path) -> Episode:
-    meta_path = d / "meta.json"
-    if not meta_path.exists():
-        raise ConfigError("interrupted episode has no meta.json", source=str(d))
-    meta = json.loads(meta_path.read_text())
+def _unreadable(episode: Path, what: str) -> ConfigError:
+    return ConfigError(f"not an unsnap episode (cannot be read: {what})", source=str(episode))
+
+
+def _read_meta(meta_path: Path, *, episode: Path) -> dict[str, Any]:
+    """The metadata of `episode` from `meta_path`, checked to be a JSON object of this
+    format and a version this unsnap reads; else `ConfigError` naming the file and field."""
+    try:
+        text = meta_path.read_bytes().decode("utf-8")
+    except OSError as e:
+        raise _unreadable(episode, f"{meta_path.name}: {e.strerror or e}") from None
+    except UnicodeDecodeError as e:
+        raise _unreadable(
+            episode, f"{meta_path.name} is not UTF-8 text (byte {e.start}: {e.reason})"
+        ) from None
+    try:
+        meta = json.loads(text)
+    except json.JSONDecodeError as e:
+        raise _unreadable(
+            episode,
+            f"{meta_path.name} is not valid JSON ({e.msg}: line {e.lineno} column {e.colno})",
+        ) from None
+    except (ValueError, RecursionError) as e:  # an integer of over 4300 digits; nesting too deep
+        raise _unreadable(episode, f"{meta_path.name} is not usable JSON ({e})") from None
+    if not isinstance(meta, dict):
+        raise ConfigError(
+            f"expected a JSON object, got {type(meta).__name__}",
+            source=str(meta_path),
+            field="metadata",
+        )
     if meta.get("format") != FORMAT:
         raise ConfigError(
             f"not an unsnap episode (format {meta.get('format')!r})",
             source=str(meta_path),
             field="format",
         )
+    version = meta.get("version", 0)
+    if not isinstance(version, int) or isinstance(version, bool):
+        raise ConfigError(
+            f"expected an integer, got {version!r}", source=str(meta_path), field="version"
+        )
+    if version > FORMAT_VERSION:
+        raise ConfigError(
+            f"episode version {version} is newer than this unsnap reads ({FORMAT_VERSION})",
+            source=str(meta_path),
+            field="version",
+        )
+    return meta
+
+
+# What np.load and reading an archive member raise on bytes that are not a whole .npz of
+# plain arrays: a cut-short or foreign file, a bad CRC or deflate stream, a lying header.
+_NPZ_ERRORS = (
+    OSError,
+    EOFError,
+    ValueError,
+    BadZipFile,
+    zlib.error,
+    NotImplementedError,
+    RuntimeError,
+    MemoryError,
+)
+
+
+def _read_npz(path: Path, *, episode: Path) -> dict[str, np.ndarray]:
+    """The arrays of the `.npz` at `path` by series key; `ConfigError` naming `episode` and
+    the file when it is not a readable archive of arrays (pickles are never loaded)."""
+    try:
+        z = np.load(path, allow_pickle=False)
+    except _NPZ_ERRORS as e:
+        raise _unreadable(
+            episode,
+            f"{path.name} is not a readable .npz archive, truncated? ({type(e).__name__}: {e})",
+        ) from None
+    if not isinstance(z, np.lib.npyio.NpzFile):
+        raise _unreadable(episode, f"{path.name} is a single .npy array, not a .npz archive")
+    arrays: dict[str, np.ndarray] = {}
+    with z:
+        for k in z.files:
+            try:
+                v = z[k]
+            except _NPZ_ERRORS as e:
+                raise _unreadable(
+                    episode, f"{path.name}: array {k!r} is damaged ({type(e).__name__}: {e})"
+                ) from None
+            if not isinstance(v, np.ndarray):
+                raise _unreadable(episode, f"{path.name}: member {k!r} is not a .npy array")
+            arrays[k.replace("__", "/")] = v
+    return arrays
+
+
+def _load_parts(d: Path) -> Episode:
+    meta_path = d / "meta.json"
+    if not meta_path.exists():
+        raise ConfigError("interrupted episode has no meta.json", source=str(d))
+    meta = _read_meta(meta_path, episode=d)
     chunks = sorted(d.glob("chunk_*.npz"))
     if not chunks:
         raise ConfigError("interrupted episode has no chunk files", source=str(d))
@@ -278,10 +365,17 @@ def _load_parts(d: Path) -> Episode:
     meta = {**meta, "complete": False, "success": False, "failure": "interrupted"}
     parts: dict[str, list[np.ndarray]] = {}
     for c in chunks:
-        with np.load(c) as z:
-            for k in z.files:
-                parts.setdefault(k.replace("__", "/"), []).append(z[k])
-    return Episode({k: np.concatenate(v) for k, v in parts.items()}, meta)
+        for k, a in _read_npz(c, episode=d).items():
+            parts.setdefault(k, []).append(a)
+    series: dict[str, np.ndarray] = {}
+    for k, arrays in parts.items():
+        try:
+            series[k] = np.concatenate(arrays)
+        except (ValueError, TypeError) as e:  # 0-d, mismatched shapes or dtypes
+            raise ConfigError(
+                f"the chunks' arrays do not join ({e})", source=str(d), field=k
+            ) from None
+    return Episode(series, meta)
 
 
 def parts_of(path: str | Path) -> Path | None:
@@ -313,19 +407,5 @@ def load_episode(path: str | Path) -> Episode:
         raise ConfigError(
             "episode metadata (.json) not found beside the .npz", source=str(meta_path)
         )
-    meta = json.loads(meta_path.read_text())
-    if meta.get("format") != FORMAT:
-        raise ConfigError(
-            f"not an unsnap episode (format {meta.get('format')!r})",
-            source=str(meta_path),
-            field="format",
-        )
-    if int(meta.get("version", 0)) > FORMAT_VERSION:
-        raise ConfigError(
-            f"episode version {meta['version']} is newer than this unsnap reads ({FORMAT_VERSION})",
-            source=str(meta_path),
-            field="version",
-        )
-    with np.load(p) as z:
-        series = {k.replace("__", "/"): z[k] for k in z.files}
-    return Episode(series, meta)
+    meta = _read_meta(meta_path, episode=p)
+    return Episode(_read_npz(p, episode=p), meta)
