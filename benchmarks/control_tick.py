@@ -67,17 +67,20 @@ def time_pieces(n: int) -> dict[str, float]:
     T = ctl.T_world_cmd.copy()
     w = np.array([0.0, 10.0, 0.0, 0.0, 0.0, 0.3])
     q = ctl.q_cmd.copy()
+    # Two joint vectors in turn: the kinematics skip an update at the joints of the last
+    # one, which a real tick never asks for (its joints moved since).
+    qs = (q, q + 1e-9)
     stages = {
-        "admittance": lambda: ctl.admittance.step(w),
-        "safety": lambda: ctl.safety.command(T, w),
-        "ik": lambda: ctl.ik.step(q, T, DT, q),
+        "admittance": lambda k: ctl.admittance.step(w),
+        "safety": lambda k: ctl.safety.command(T, w),
+        "ik": lambda k: ctl.ik.step(qs[k & 1], T, DT, q),
     }
     res = {}
     for name, f in stages.items():
         ts = np.empty(n)
         for k in range(n):
             t0 = time.perf_counter()
-            f()
+            f(k)
             ts[k] = time.perf_counter() - t0
         res[name] = float(np.median(ts))
     return res
