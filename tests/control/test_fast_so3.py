@@ -1,5 +1,7 @@
 """The loop's float-based rotation helpers agree with the general SE(3) helpers."""
 
+import math
+
 import numpy as np
 from hypothesis import given, settings
 from hypothesis import strategies as st
@@ -33,3 +35,37 @@ def test_exp_rotvec_matches_rodrigues(a):
     np.testing.assert_allclose(exp_rotvec(*a), rotvec_to_matrix(a), atol=1e-12)
     small = a * 1e-9
     np.testing.assert_allclose(exp_rotvec(*small), rotvec_to_matrix(small), atol=1e-15)
+
+
+def _rotvec_between_matmul(R_target, R):
+    """rotvec_between as it was written with `@` (the reference for the `.dot` version)."""
+    e = (R_target @ R.T).ravel().tolist()
+    wx, wy, wz = 0.5 * (e[7] - e[5]), 0.5 * (e[2] - e[6]), 0.5 * (e[3] - e[1])
+    s = math.sqrt(wx * wx + wy * wy + wz * wz)
+    c = 0.5 * (e[0] + e[4] + e[8] - 1.0)
+    k = math.atan2(s, c) / s if s > 1e-12 else 1.0
+    return k * wx, k * wy, k * wz
+
+
+def test_the_tick_versions_equal_their_numpy_forms_bit_for_bit():
+    rng = np.random.default_rng(5)
+    for _ in range(500):
+        a, b = rng.normal(size=3), rng.normal(scale=0.1, size=3)
+        T = np.eye(4)
+        T[:3, :3] = rotvec_to_matrix(a)  # a strided (3, 3) view, as the tick passes it
+        R = rotvec_to_matrix(a + b)
+        assert rotvec_between(T[:3, :3], R) == _rotvec_between_matmul(T[:3, :3], R)
+        assert rotvec_between(R, T[:3, :3]) == _rotvec_between_matmul(R, T[:3, :3])
+        x, y, z = b.tolist()
+        t2 = x * x + y * y + z * z
+        t = math.sqrt(t2)
+        sa, sb = math.sin(t) / t, (1.0 - math.cos(t)) / t2
+        nested = np.array(
+            [
+                [1.0 - sb * (y * y + z * z), -sa * z + sb * x * y, sa * y + sb * x * z],
+                [sa * z + sb * x * y, 1.0 - sb * (x * x + z * z), -sa * x + sb * y * z],
+                [-sa * y + sb * x * z, sa * x + sb * y * z, 1.0 - sb * (x * x + y * y)],
+            ]
+        )
+        np.testing.assert_array_equal(exp_rotvec(x, y, z), nested)
+        np.testing.assert_array_equal(exp_rotvec(x, y, z).dot(R), nested @ R)
