@@ -229,7 +229,10 @@ class DifferentialIK:
             lam2 = lam2 + c.singular_damping * (1.0 - manip / w0) ** 2
             dq, _ = self._solve(J, dx, z, lam2)
 
-        ratio = max(map(mul, map(abs, dq.tolist()), self._inv_vmax_l)) / dt
+        speeds = list(map(mul, map(abs, dq.tolist()), self._inv_vmax_l))
+        # As numpy's max: NaN when any entry is (python's max would skip a NaN after the
+        # first entry); a sum of non-negative terms is NaN only then.
+        ratio = max(speeds) / dt if sum(speeds) == sum(speeds) else math.nan
         velocity_scaled = ratio > 1.0
         if velocity_scaled:
             dq *= 1.0 / ratio
