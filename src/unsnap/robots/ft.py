@@ -58,5 +58,15 @@ class ToolLoadCompensation:
     def external_wrench_world(self, wrench_mount: ArrayLike, R_world_sensor: ArrayLike) -> F64:
         """(6,) compensated wrench rotated into the world frame (about the sensor origin)."""
         R = np.asarray(R_world_sensor, dtype=float)
-        w = self.compensate(wrench_mount, R)
-        return np.concatenate([R @ w[:3], R @ w[3:]])
+        fx, fy, fz, tx, ty, tz = self.compensate(wrench_mount, R).tolist()
+        r00, r01, r02, r10, r11, r12, r20, r21, r22 = R.ravel().tolist()
+        return np.array(
+            [
+                r00 * fx + r01 * fy + r02 * fz,
+                r10 * fx + r11 * fy + r12 * fz,
+                r20 * fx + r21 * fy + r22 * fz,
+                r00 * tx + r01 * ty + r02 * tz,
+                r10 * tx + r11 * ty + r12 * tz,
+                r20 * tx + r21 * ty + r22 * tz,
+            ]
+        )

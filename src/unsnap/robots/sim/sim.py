@@ -97,6 +97,10 @@ class SimArm(_SimConnection, Robot):
         # ctrl = q_sp + (b / kp) v_sp is a PD on the tracking error (see cell.py).
         self._ff = m.dof_damping[self._vadr] / m.actuator_gainprm[self._act, 0]
         self._vmax = SPEED_MARGIN * self._limits.velocity
+        # the same as python floats, for the per-tick command
+        self._lower, self._upper = self._limits.lower.tolist(), self._limits.upper.tolist()
+        self._vmax_l = self._vmax.tolist()
+        self._step_l = (self._vmax * m.opt.timestep).tolist()
         self._connected = True
         self._block: _SetpointBlock | None = None
         self._sl = slice(0, 7)
@@ -163,27 +167,36 @@ class SimArm(_SimConnection, Robot):
                 rejected=True,
                 reason=reason + "; holding position",
             )
-        # np.minimum/maximum: what np.clip gives, in half its time on 7 values
-        sent = np.minimum(np.maximum(req, self._limits.lower), self._limits.upper)
-        clipped = sent != req
-        assert self._block is not None
+        # On python floats from here: 7 values, and numpy's per-call cost would exceed the
+        # arithmetic (this runs for every arm every control tick).
+        b, sl = self._block, self._sl
+        assert b is not None
+        want = req.tolist()
+        sent = [
+            min(max(x, lo), hi) for x, lo, hi in zip(want, self._lower, self._upper, strict=True)
+        ]
+        clipped = [s != x for s, x in zip(sent, want, strict=True)]
         now = float(self._cell.data.time)
         dtg = now - self._t_goal
         if 0.0 < dtg <= GOAL_STREAM_GAP:
-            vg = np.minimum(np.maximum((sent - self.goal) / dtg, -self._vmax), self._vmax)
+            b.vgoal[sl] = [
+                min(max((s - g) / dtg, -vm), vm)
+                for s, g, vm in zip(sent, b.goal[sl].tolist(), self._vmax_l, strict=True)
+            ]
         else:
-            vg = np.zeros(7)
-        self._block.vgoal[self._sl] = vg
+            b.vgoal[sl] = 0.0
         self._t_goal = now
-        self.goal = sent
-        step = self._vmax * self._cell.model.opt.timestep
-        rate_limited = bool(np.any(np.abs(sent - self.setpoint) > step))
+        b.goal[sl] = sent
+        b.moving = True
+        rate_limited = any(
+            abs(s - p) > st for s, p, st in zip(sent, b.sp[sl].tolist(), self._step_l, strict=True)
+        )
         return JointCommandResult(
             requested=req,
-            sent=sent.copy(),
-            clipped=clipped,
+            sent=np.array(sent),
+            clipped=np.array(clipped),
             rate_limited=rate_limited,
-            reason="clipped to the joint limits" if np.any(clipped) else "",
+            reason="clipped to the joint limits" if any(clipped) else "",
         )
 
     # -- sim side
