@@ -84,3 +84,30 @@ def test_update_at_the_same_joints_is_skipped_and_a_new_one_is_not():
     # An update the cache would wrongly skip raises as before: wrong length.
     with pytest.raises(ValueError):
         kin.update(np.zeros(6))
+
+
+def test_a_copy_computes_on_its_own_data() -> None:
+    """deepcopy (a session branched mid-run) gives kinematics and an IK whose cached views
+    are of the copy's own buffers: updating the copy moves the copy's TCP only."""
+    import copy
+
+    from unsnap.control.ik import DifferentialIK
+
+    kin = ArmKinematics(np.eye(4))
+    ik = DifferentialIK(kin)
+    q = np.array([0.1, 0.5, 0.0, -1.2, 0.0, 0.8, 0.0])
+    kin.update(q)
+    twin_ik = copy.deepcopy(ik)
+    twin = twin_ik.kin
+    before = kin.tcp_position_view.copy()
+    twin.update(q + 0.2)
+    assert np.array_equal(kin.tcp_position_view, before)
+    np.testing.assert_array_equal(twin.tcp_position_view, twin.data.site_xpos[twin._tcp])
+    assert not np.allclose(twin.tcp_position_view, before)
+    assert np.shares_memory(twin_ik._Jp, twin_ik._J) and np.shares_memory(twin_ik._Jr, twin_ik._J)
+    # one step of the copy's IK equals a fresh IK's at the same joints and target
+    T = kin.fk(q + 0.05)
+    fresh = DifferentialIK(ArmKinematics(np.eye(4)))
+    a = twin_ik.step(q + 0.2, T, 0.01, q)
+    b = fresh.step(q + 0.2, T, 0.01, q)
+    np.testing.assert_array_equal(a.q, b.q)

@@ -347,12 +347,16 @@ def _assert_holds(run: _FaultRun, start: float | None = None) -> None:
 
 def _assert_resumes(run: _FaultRun) -> None:
     """After the fault the arm follows the hand again: no hold from 50 ms after the fault
-    ends on, and in the next 0.7 s the TCP moves toward the hand's target by more than
-    twice what it may drift while held."""
+    ends on, and in the next 0.7 s (or until the cover comes off, if sooner: the hand kept
+    moving while unseen, so the pull can finish soon after it is seen again) the TCP moves
+    toward the hand's target by more than twice what it may drift while held."""
     t, holding, _, tcp, target = run.trace.arrays()
     t0, t1 = run.t_off + 0.05, run.t_off + 0.75
+    released = run.result.disassembly_time
+    if released is not None and math.isfinite(released):
+        t1 = min(t1, released)
     after = (t >= t0) & (t < t1)
-    assert after.sum() >= 300, (run.result.summary(), run.result.notes)
+    assert after.sum() >= 50, (run.result.summary(), run.result.notes)
     assert not holding[after].any()
     i0, i1 = int(np.searchsorted(t, t0)), int(np.searchsorted(t, t1))
     toward = target[i0] - tcp[i0]

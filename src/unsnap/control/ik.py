@@ -157,12 +157,20 @@ class DifferentialIK:
         self._eye6 = np.eye(6)
         self._damping_eye = c.damping * self._eye6  # lambda0^2 I, the undamped-case term
         self._J = np.zeros((6, kinematics.n))
-        self._Jp, self._Jr = self._J[:3], self._J[3:]  # row-block views: linear, angular
+        self._bind()
         self._wr = float(wr)
         # Per-joint bounds as python floats for the per-step checks (same values).
         self._inv_vmax_l = self._inv_vmax.tolist()
         self._mid_l = self._mid.tolist()
         self._half_l = self._half.tolist()
+
+    def _bind(self) -> None:
+        self._Jp, self._Jr = self._J[:3], self._J[3:]  # row-block views: linear, angular
+
+    def __setstate__(self, state: dict) -> None:
+        # a copy copies the views as arrays of their own: view the copy's own _J again
+        self.__dict__.update(state)
+        self._bind()
 
     def _solve(self, Jw: F64, dx: F64, z: F64, lam2: float) -> tuple[F64, float]:
         """dq = Jw^T A^-1 (dx - Jw z) + z with A = Jw Jw^T + lam2 I (the DLS step plus the

@@ -72,12 +72,21 @@ class ArmKinematics:
         self._ft = mujoco.mj_name2id(self.model, mujoco.mjtObj.mjOBJ_SITE, "ft")
         self._jp = np.zeros((3, self.n))
         self._jr = np.zeros((3, self.n))
+        self._bind()
+        self._q_last: list[float] | None = None
+
+    def _bind(self) -> None:
         # Views into the MjData buffers (fixed for the data's life): reading them per tick
         # costs less than `data.site_xpos[i]` each time.
         self._qpos = self.data.qpos
         self._tcp_pos = self.data.site_xpos[self._tcp]
         self._tcp_rot = self.data.site_xmat[self._tcp].reshape(3, 3)
-        self._q_last: list[float] | None = None
+
+    def __setstate__(self, state: dict) -> None:
+        # A copy (deepcopy, pickle) copies the views as arrays of their own: view the
+        # copy's own data again.
+        self.__dict__.update(state)
+        self._bind()
 
     def update(self, q: ArrayLike) -> None:
         """Set the joints (7,) [rad] and recompute; nothing is recomputed when q equals the
