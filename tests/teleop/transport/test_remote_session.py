@@ -12,6 +12,7 @@ import numpy as np
 import pytest
 
 from unsnap.teleop.recorder import load_episode
+from unsnap.teleop.transport.freshness import HoldReason
 
 from .ports import free_port
 from .procs import start, stop, wait_line
@@ -65,9 +66,11 @@ def test_session_through_zenoh_and_operator_killed_mid_pull(tmp_path):
     assert "e-stop" not in text
     lost = [e for e in link["events"] if e["kind"] == "lost"]
     assert [e["kind"] for e in link["events"]] == ["connected", "lost"], link["events"]
-    assert lost[0]["reason"] == "hand-command stream lost" and lost[0]["t"] == pytest.approx(
-        lost_t, abs=1e-3
-    )
+    # Either stale limit may trip first: the newest command's age on the wall clock
+    # (max_age 0.25 s) or its lag behind the views in session time (max_lag 0.3 s). Which
+    # one wins is a race that the sim's speed against the wall clock decides.
+    assert lost[0]["reason"] in (HoldReason.LOST.value, HoldReason.LAGGING.value), lost
+    assert lost[0]["t"] == pytest.approx(lost_t, abs=1e-3)
     assert report["duration_s"] == pytest.approx(lost_t + 1.5, abs=0.05)
     assert link["held_for_stale_s"] == pytest.approx(1.5, abs=0.05)
     assert any("phase pull: operator link lost" in x for x in report["notes"]), report["notes"]
