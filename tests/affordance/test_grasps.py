@@ -134,12 +134,15 @@ def test_puck_is_grasped_across_its_flats_only():
 
 
 def test_sphere_grasps_pass_through_the_centre(planned):
-    _, gs = planned["sphere"]
+    mesh, gs = planned["sphere"]
     assert gs.n_grasps >= 10
     p1, p2 = gs.contacts[:, 0], gs.contacts[:, 1]
     d = (p2 - p1) / np.linalg.norm(p2 - p1, axis=1, keepdims=True)
     perp = -p1 - (-p1 * d).sum(1, keepdims=True) * d  # centre at the origin
-    assert np.linalg.norm(perp, axis=1).max() < 0.0015
+    # a face's normal through a point of it misses the centre by at most the distance to
+    # the face's circumcentre (on the centre's line), less than its longest edge
+    longest_edge = float(mesh.edges_unique_length.max())
+    assert np.linalg.norm(perp, axis=1).max() < longest_edge
     assert np.all(gs.width > 0.038) and np.all(gs.width < 0.0401)
     # grasps come from many directions
     assert np.linalg.svd(np.abs(d), compute_uv=False).min() > 0.1
@@ -171,8 +174,14 @@ def test_wedge_flanks_outside_the_friction_cone_are_never_squeezed():
     gs = plan_grasps(mesh)
     assert gs.n_grasps > 0
     np.testing.assert_allclose(np.abs(axes(gs)[:, 1]), 1.0, atol=1e-9)  # only across the ends
-    loose = plan_grasps(mesh, config=GraspPlannerConfig(friction_coefficient=1.5))
+    # point contacts (the pad-patch test off): with mu = 1.5 the flanks become antipodal
+    points = GraspPlannerConfig(friction_coefficient=1.5, patch_tolerance=0.01, min_patch_radius=0)
+    loose = plan_grasps(mesh, config=points)
     assert (np.abs(axes(loose)[:, 1]) < 0.9).any(), "with mu = 1.5 the flanks become antipodal"
+    # a flat pad pressed on a flank meets the base 50 deg off its plane only on an edge:
+    # the pad-patch test keeps no such pair even at mu = 1.5
+    pads = plan_grasps(mesh, config=GraspPlannerConfig(friction_coefficient=1.5))
+    np.testing.assert_allclose(np.abs(axes(pads)[:, 1]), 1.0, atol=1e-9)
 
 
 def test_blob_has_grasps_inside_the_jaw(planned):

@@ -51,6 +51,16 @@ class GraspPlannerConfig:
     max_samples: cap on the number of contact samples; on a large part the spacing grows
         so that about this many remain [-].
     boundary_margin: samples closer than this to their facet's boundary are dropped [m].
+    surface_samples: also sample the faces that no planar facet covers (curved and finely
+        tessellated surfaces), area-weighted.
+    surface_spacing: target distance between those samples; finer than `sample_spacing`
+        because on a curved surface only contacts near the pad's support point pass the
+        pad-patch test [m].
+    patch_tolerance: the pad-patch test's allowance: within the pad's footprint about a
+        contact (a disc of the pad's half width, perpendicular to the squeeze), no surface
+        point may stand out beyond the pad plane by more than this (pad compliance) [m].
+    min_patch_radius: a contact's patch (where the surface stays within `patch_tolerance` of
+        the pad plane) must reach at least this far from it: no pads on ridges or spikes [m].
     friction_coefficient: Coulomb friction between pad and part used for the antipodal
         test; both normals must lie inside the cone of half-angle atan(mu) [-].
     min_width: narrowest contact distance accepted [m].
@@ -76,6 +86,10 @@ class GraspPlannerConfig:
     sample_spacing: float = 0.005
     max_samples: int = 8000
     boundary_margin: float = 0.003
+    surface_samples: bool = True
+    surface_spacing: float = 0.0025
+    patch_tolerance: float = 0.0005
+    min_patch_radius: float = 0.0015
     friction_coefficient: float = 0.4
     min_width: float = 0.001
     max_width: float | None = None
@@ -94,6 +108,13 @@ class GraspPlannerConfig:
         check_range(self.sample_spacing, field="sample_spacing", low=1e-4, high=0.5, unit="m")
         check_range(self.max_samples, field="max_samples", low=1, high=10_000_000)
         check_range(self.boundary_margin, field="boundary_margin", low=0.0, high=0.1, unit="m")
+        if not isinstance(self.surface_samples, bool):
+            raise ConfigError(
+                f"expected true or false, got {self.surface_samples!r}", field="surface_samples"
+            )
+        check_range(self.surface_spacing, field="surface_spacing", low=1e-4, high=0.5, unit="m")
+        check_range(self.patch_tolerance, field="patch_tolerance", low=0.0, high=0.01, unit="m")
+        check_range(self.min_patch_radius, field="min_patch_radius", low=0.0, high=0.05, unit="m")
         check_range(
             self.friction_coefficient,
             field="friction_coefficient",

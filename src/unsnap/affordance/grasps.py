@@ -1,9 +1,11 @@
 """Parallel-jaw grasp planning after Wan et al. 2020 (DESIGN §4.2), for the Hand-E.
 
 Pipeline (each stage its own module): overlapping facets by normal (`grasp_facets`) ->
-even contact samples away from facet boundaries (`grasp_sampling`) -> a ray against each
+even contact samples away from facet boundaries (`grasp_sampling`), plus area-weighted
+samples on the faces no planar facet covers (`grasp_surface`) -> a ray against each
 sample's normal finds the opposite contact; keep pairs inside the friction cone and the
-jaw (`grasp_antipodal`) -> gripper poses swept about the contact axis, at the midpoint
+jaw (`grasp_antipodal`) and whose pads meet the surface at both contacts (the pad-patch
+test, `grasp_surface`) -> gripper poses swept about the contact axis, at the midpoint
 (`grasp_poses`) -> collision-free against the part and every obstacle (`grasp_collision`)
 -> scored and ranked (`grasp_scoring`) -> a `GraspSet`, cached per mesh, obstacles,
 gripper and settings (`grasp_cache`).
@@ -23,7 +25,7 @@ import trimesh
 from numpy.typing import NDArray
 
 from unsnap.affordance import grasp_scoring as scoring
-from unsnap.affordance.grasp_antipodal import cone_cosines, dedupe_pairs, find_pairs
+from unsnap.affordance.grasp_antipodal import cone_cosines, dedupe_pairs
 from unsnap.affordance.grasp_cache import PLANNER_VERSION, GraspCache, cache_key
 from unsnap.affordance.grasp_collision import (
     CollisionStats,
@@ -36,6 +38,13 @@ from unsnap.affordance.grasp_poses import FLIP_Z, retreat, sweep_poses
 from unsnap.affordance.grasp_rays import RayScene
 from unsnap.affordance.grasp_sampling import sample_contacts
 from unsnap.affordance.grasp_set import GraspSet
+from unsnap.affordance.grasp_surface import (
+    SurfaceCloud,
+    find_pad_pairs,
+    merge_samples,
+    planar_faces,
+    sample_surface,
+)
 from unsnap.errors import MeshError
 from unsnap.robots.hande_geometry import HANDE, HandEGeometry
 
@@ -126,21 +135,58 @@ def plan_grasps(
         boundary_margin=cfg.boundary_margin,
         rng=rng,
     )
+    n_facet_samples = len(samples)
+    if cfg.surface_samples:
+        curved = np.flatnonzero(~planar_faces(part, facets))
+        extra = sample_surface(
+            part,
+            faces=curved,
+            spacing=cfg.surface_spacing,
+            max_samples=max(1, cfg.max_samples - len(samples)),
+            avoid=samples.points,
+            avoid_radius=samples.spacing,
+            rng=rng,
+        )
+        samples = merge_samples(samples, extra)
     lap("sampling")
 
     wmin, wmax = cfg.width_limits(gripper.stroke)
     scene = RayScene([part])
-    pairs = find_pairs(
+    cloud = SurfaceCloud(part, seed=cfg.seed)
+    pad_radius = gripper.finger_half[1]
+    reach = 0.5 * cfg.opening_clearance
+    pairs = find_pad_pairs(
         scene,
+        cloud,
         samples.points,
         samples.normals,
         samples.faces,
         mu=cfg.friction_coefficient,
         min_width=wmin,
         max_width=wmax,
+        radius=pad_radius,
+        tolerance=cfg.patch_tolerance,
+        reach=reach,
     )
     pairs = dedupe_pairs(pairs, radius=0.5 * samples.spacing)
+    n_antipodal = len(pairs)
     lap("rays")
+
+    squeeze = pairs.p2 - pairs.p1
+    squeeze /= np.maximum(np.linalg.norm(squeeze, axis=1, keepdims=True), 1e-15)
+    patch = cloud.patch(
+        np.concatenate([pairs.p1, pairs.p2]),
+        np.concatenate([squeeze, -squeeze]),
+        radius=pad_radius,
+        tolerance=cfg.patch_tolerance,
+        reach=reach,
+    )
+    m = len(pairs)
+    patch_radius = np.minimum(patch.patch_radius[:m], patch.patch_radius[m:])
+    pad_ok = patch.ok[:m] & patch.ok[m:] & (patch_radius >= cfg.min_patch_radius)
+    pairs = pairs.take(np.flatnonzero(pad_ok))
+    patch_radius = patch_radius[pad_ok]
+    lap("patch")
 
     T, pair_idx, depth = sweep_poses(
         pairs.p1,
@@ -220,6 +266,10 @@ def plan_grasps(
         "counts": {
             "facets": len(facets),
             "samples": len(samples),
+            "samples_facets": n_facet_samples,
+            "samples_surface": len(samples) - n_facet_samples,
+            "antipodal_pairs": n_antipodal,
+            "rejected_patch": n_antipodal - len(pairs),
             "spacing_m": samples.spacing,
             "pairs": len(pairs),
             "poses": len(bad),

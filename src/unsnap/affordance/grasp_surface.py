@@ -1,0 +1,232 @@
+"""Contacts from the surface itself, for curved and finely tessellated parts: area-weighted
+samples on the faces that no planar facet covers, and the pad-patch test that keeps a contact
+only where a flat finger pad closing along the squeeze axis would really touch it.
+
+The patch test (per contact, rotation-free): in the disc of radius `radius` about the contact,
+perpendicular to the squeeze direction (the pad's footprint, sized to the narrower half of
+the Hand-E pad), no surface point may stand out beyond the pad's plane by more than
+`tolerance` (the pad's compliance); otherwise the pad would meet the surface elsewhere
+first, on a rim or a bump, and the planned contact is not the real one. The contact patch's
+radius (how far from the contact the surface stays within `tolerance` of the pad plane)
+measures local flatness: ~sqrt(2 R tolerance) on a surface of curvature radius R.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+import numpy as np
+import trimesh
+from numpy.typing import NDArray
+from scipy.spatial import cKDTree
+
+from unsnap.affordance.grasp_antipodal import RAY_START_INSET, ContactPairs, antipodal_mask
+from unsnap.affordance.grasp_facets import Facets
+from unsnap.affordance.grasp_rays import RayScene
+from unsnap.affordance.grasp_sampling import ContactSamples, thin_points
+
+F64 = NDArray[np.float64]
+I64 = NDArray[np.int64]
+B = NDArray[np.bool_]
+
+PLANAR_DEG = 1.0  # a facet whose faces' normals all lie within this of its normal is planar
+CLOUD_SPACING = 0.0007  # [m] target spacing of the dense cloud the patch test reads
+MAX_CLOUD = 60_000  # cap on the cloud's points; on large parts the spacing grows
+
+
+def planar_faces(mesh: trimesh.Trimesh, facets: Facets, *, angle_deg: float = PLANAR_DEG) -> B:
+    """(F,) True for faces of a facet that is planar (every member normal within
+    `angle_deg` of the facet normal): the facet sampler already covers those well."""
+    normals = np.asarray(mesh.face_normals, dtype=float)
+    out = np.zeros(len(normals), dtype=bool)
+    cos_t = math.cos(math.radians(angle_deg))
+    for g, n in zip(facets.faces, facets.normals, strict=True):
+        if (normals[g] @ n >= cos_t).all():
+            out[g] = True
+    return out
+
+
+def sample_surface(
+    mesh: trimesh.Trimesh,
+    *,
+    faces: I64,
+    spacing: float,
+    max_samples: int,
+    avoid: F64,
+    avoid_radius: float,
+    rng: np.random.Generator,
+    oversample: float = 4.0,
+) -> ContactSamples:
+    """Area-weighted random contacts on `faces` of `mesh`, thinned to `spacing` [m] and kept
+    at least `avoid_radius` [m] from the (k, 3) points in `avoid` (samples already taken:
+    this fills the gaps the facet sampler leaves).
+
+    Normals are the faces' own (the friction-cone test stays exact); `facets` is -1."""
+    empty = ContactSamples(
+        np.zeros((0, 3)), np.zeros((0, 3)), np.zeros(0, np.int64), np.zeros(0, np.int64), spacing
+    )
+    if len(faces) == 0:
+        return empty
+    areas = np.asarray(mesh.area_faces, dtype=float)[faces]
+    total = float(areas.sum())
+    if total <= 0.0:
+        return empty
+    r = max(spacing, math.sqrt(total / max(1, max_samples)))
+    n = int(min(max(1, math.ceil(oversample * total / (r * r))), 20 * max_samples))
+    csum = np.cumsum(areas)
+    pick = np.searchsorted(csum, rng.random(n) * total, side="right")
+    face = faces[np.minimum(pick, len(faces) - 1)]
+    tri = np.asarray(mesh.triangles, dtype=float)[face]
+    a, b = rng.random(n), rng.random(n)
+    flip = a + b > 1.0
+    a[flip], b[flip] = 1.0 - a[flip], 1.0 - b[flip]
+    pts = tri[:, 0] + a[:, None] * (tri[:, 1] - tri[:, 0]) + b[:, None] * (tri[:, 2] - tri[:, 0])
+    if len(avoid):
+        d, _ = cKDTree(avoid).query(pts, k=1, distance_upper_bound=avoid_radius)
+        keep0 = d >= avoid_radius
+        pts, face = pts[keep0], face[keep0]
+    keep = thin_points(pts, r, rng)
+    if len(keep) > max_samples:
+        keep = np.sort(rng.choice(keep, size=max_samples, replace=False))
+    normals = np.asarray(mesh.face_normals, dtype=float)[face[keep]]
+    return ContactSamples(pts[keep], normals, face[keep], np.full(len(keep), -1, np.int64), r)
+
+
+def merge_samples(a: ContactSamples, b: ContactSamples) -> ContactSamples:
+    """`a` then `b` in one set; the spacing is `a`'s."""
+    return ContactSamples(
+        np.concatenate([a.points, b.points]),
+        np.concatenate([a.normals, b.normals]),
+        np.concatenate([a.faces, b.faces]),
+        np.concatenate([a.facets, b.facets]),
+        a.spacing,
+    )
+
+
+@dataclass(frozen=True)
+class PatchResult:
+    """Per contact: ok (the pad meets the surface at the contact), patch_radius [m] (how far
+    from the contact the surface stays within the tolerance of the pad plane, capped at the
+    footprint radius) and protrusion [m] (the most any footprint point stands out)."""
+
+    ok: B
+    patch_radius: F64
+    protrusion: F64
+
+
+class SurfaceCloud:
+    """A dense point cloud of a mesh's surface (vertices plus area-weighted samples about
+    `CLOUD_SPACING` apart) with a k-d tree, for the pad-patch test and the support points.
+
+    points: (c, 3) [m]; faces: (c,) the face each sample lies inside, -1 for a vertex."""
+
+    def __init__(self, mesh: trimesh.Trimesh, *, seed: int = 0) -> None:
+        area = float(mesh.area)
+        spacing = max(CLOUD_SPACING, math.sqrt(area / MAX_CLOUD))
+        n = int(min(MAX_CLOUD, math.ceil(area / (spacing * spacing))))
+        pts, fid = trimesh.sample.sample_surface(mesh, n, seed=seed)
+        verts = np.asarray(mesh.vertices, float)
+        self.points: F64 = np.concatenate([verts, np.asarray(pts, float)])
+        self.faces: I64 = np.concatenate(
+            [np.full(len(verts), -1, np.int64), np.asarray(fid, np.int64)]
+        )
+        self.spacing = spacing
+        self.tree = cKDTree(self.points)
+
+    def _footprint(
+        self, contacts: F64, squeeze: F64, radius: float, reach: float
+    ) -> tuple[I64, I64, F64, F64]:
+        """Cloud points in the footprint cylinders: (owner, point index, s, radial), s > 0
+        beyond the pad plane toward the pad."""
+        n = len(contacts)
+        lists = self.tree.query_ball_point(contacts, math.hypot(radius, reach))
+        counts = np.fromiter((len(x) for x in lists), dtype=np.int64, count=n)
+        idx = np.fromiter((i for x in lists for i in x), dtype=np.int64, count=int(counts.sum()))
+        owner = np.repeat(np.arange(n), counts)
+        rel = self.points[idx] - contacts[owner]
+        d = squeeze[owner]
+        s = -(rel * d).sum(axis=1)
+        rad = np.linalg.norm(rel + s[:, None] * d, axis=1)
+        inside = (rad <= radius) & (s <= reach)
+        return owner[inside], idx[inside], s[inside], rad[inside]
+
+    def support(
+        self, contacts: F64, squeeze: F64, *, radius: float, tolerance: float, reach: float
+    ) -> tuple[F64, I64, B]:
+        """Where a flat pad pushing along unit (n, 3) `squeeze` first meets the surface
+        near (n, 3) `contacts`: the footprint's cloud sample standing out the most, when it
+        stands out by more than `tolerance` [m]. Returns (points (n, 3), faces (n,), moved
+        (n,)); unmoved rows keep their contact and get face -1."""
+        n = len(contacts)
+        owner, idx, s, _ = self._footprint(contacts, squeeze, radius, reach)
+        sample = self.faces[idx] >= 0
+        owner, idx, s = owner[sample], idx[sample], s[sample]
+        best = np.full(n, tolerance)
+        np.maximum.at(best, owner, s)
+        moved = best > tolerance
+        pick = np.full(n, -1, np.int64)
+        top = moved[owner] & (s >= best[owner])
+        pick[owner[top]] = idx[top]
+        out = contacts.copy()
+        out[moved] = self.points[pick[moved]]
+        face = np.where(moved, self.faces[np.maximum(pick, 0)], -1)
+        return out, face, moved
+
+    def patch(
+        self, contacts: F64, squeeze: F64, *, radius: float, tolerance: float, reach: float
+    ) -> PatchResult:
+        """The pad-patch test at (n, 3) `contacts` for unit (n, 3) `squeeze` directions (the
+        way the pad pushes, into the part). radius: the pad footprint's radius [m];
+        tolerance: allowed protrusion beyond the pad plane [m]; reach: how far beyond the
+        plane a point still counts (points farther out are the collision check's) [m]."""
+        n = len(contacts)
+        if n == 0:
+            z = np.zeros(0)
+            return PatchResult(np.zeros(0, dtype=bool), z, z.copy())
+        owner, _, s, rad = self._footprint(contacts, squeeze, radius, reach)
+        prot = np.zeros(n)
+        np.maximum.at(prot, owner, s)
+        # the patch ends at the nearest footprint point that falls away beyond the tolerance
+        # (within a band below it, so the far side of a thin wall does not count)
+        away = (s < -tolerance) & (s >= -3.0 * tolerance)
+        edge = np.full(n, radius)
+        np.minimum.at(edge, owner[away], rad[away])
+        return PatchResult(prot <= tolerance, edge, prot)
+
+
+def find_pad_pairs(
+    scene: RayScene,
+    cloud: SurfaceCloud,
+    points: F64,
+    normals: F64,
+    faces: I64,
+    *,
+    mu: float,
+    min_width: float,
+    max_width: float,
+    radius: float,
+    tolerance: float,
+    reach: float,
+) -> ContactPairs:
+    """Antipodal pairs for flat pads: cast from each (n, 3) sample against its outward
+    normal; where the surface near the hit stands out toward the far pad (a curved or
+    bumpy far side), the far contact moves to where that pad first touches (its support
+    point in the footprint). Then the width [m] and the exact friction-cone test on both
+    faces' normals, as `grasp_antipodal.find_pairs`."""
+    d = -normals
+    org = points + RAY_START_INSET * d
+    face2, dist = scene.first_hit(org, d, max_distance=max_width + reach + RAY_START_INSET)
+    hit = np.flatnonzero(face2 >= 0)
+    p1, n1, f1, d = points[hit], normals[hit], faces[hit], d[hit]
+    p2 = org[hit] + dist[hit, None] * d
+    f2 = face2[hit]
+    # the far pad pushes along -d: a point standing out there has a larger d-coordinate
+    sp, sf, moved = cloud.support(p2, -d, radius=radius, tolerance=tolerance, reach=reach)
+    p2 = np.where(moved[:, None], sp, p2)
+    f2 = np.where(moved, sf, f2)
+    n2 = scene.normals[f2]
+    width = np.linalg.norm(p2 - p1, axis=1)
+    ok = (width >= min_width) & (width <= max_width) & antipodal_mask(p1, n1, p2, n2, mu)
+    k = np.flatnonzero(ok)
+    return ContactPairs(p1[k], n1[k], p2[k], n2[k], f1[k], f2[k], hit[k])
