@@ -15,6 +15,7 @@ from scipy.spatial.transform import Rotation
 
 from unsnap.affordance.grasp_cache import GraspCache
 from unsnap.affordance.grasp_collision import GripperCollisionChecker
+from unsnap.affordance.grasp_diversity import pair_ids
 from unsnap.affordance.grasp_facets import cluster_facets, point_segment_distance
 from unsnap.affordance.grasp_poses import FLIP_Z
 from unsnap.affordance.grasp_primitives import primitive, rounded_box
@@ -235,7 +236,11 @@ def test_finger_orders_are_twins(planned):
     a, b = gs.T_part_gripper[0::2], gs.T_part_gripper[1::2]
     np.testing.assert_allclose(b, a @ FLIP_Z, atol=1e-12)
     np.testing.assert_allclose(gs.contacts[1::2], gs.contacts[0::2][:, ::-1])
-    assert np.all(np.diff(gs.quality[0::2]) <= 1e-12), "ranked best first"
+    # ranked distinct pairs first (test_grasp_diversity): each pair's grasps best first
+    pair = pair_ids(gs)[0::2]
+    q = gs.quality[0::2]
+    for p in np.unique(pair):
+        assert np.all(np.diff(q[pair == p]) <= 1e-12), "each pair's grasps ranked best first"
     assert (
         gs.top(5).n_grasps == 5 and len(gs.top(5)) == 5 and len(gs.top(5, both_orders=True)) == 10
     )

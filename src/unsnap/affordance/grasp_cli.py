@@ -169,10 +169,14 @@ def grasps(
 ) -> None:
     """Plan parallel-jaw (Hand-E) grasp candidates on a part and print a summary.
 
+    The best grasps come on distinct contact pairs (a pair's rotations about the closing
+    axis, depth offsets and finger orders count once; the 'pair' column numbers them).
+
     Example: unsnap affordance grasps front_cover --out cover_grasps.json
     """
     from unsnap.affordance.grasp_cache import default_cache_dir
     from unsnap.affordance.grasp_config import GraspPlannerConfig
+    from unsnap.affordance.grasp_diversity import pair_ids
     from unsnap.affordance.grasps import GraspPlanner
     from unsnap.robots.hande_geometry import HANDE
 
@@ -211,9 +215,11 @@ def grasps(
         raise typer.Exit(1)
     timings = gs.meta.get("timings_s", {})
     total = sum(timings.values())
+    pair = pair_ids(gs)
     console.print(
         f"[bold]{gs.n_grasps}[/] grasps on {what} ({gs.meta.get('faces', len(mesh.faces))} faces, "
-        f"{len(obstacles)} obstacles), cache: {gs.meta.get('cache', '-')}"
+        f"{len(obstacles)} obstacles): [bold]{int(np.unique(pair).size)}[/] distinct contact "
+        f"pairs, cache: {gs.meta.get('cache', '-')}"
     )
     if counts:
         console.print(
@@ -227,13 +233,14 @@ def grasps(
     if top and len(gs):
         T_world = gs.poses_in(T_world_part)
         t = Table(title=f"best {min(top, gs.n_grasps)} (world frame)")
-        for col in ("#", "quality", "width [mm]", "TCP [m]", "approach", "squeeze axis"):
+        for col in ("#", "pair", "quality", "width [mm]", "TCP [m]", "approach", "squeeze axis"):
             t.add_column(col)
         u = np.flatnonzero(gs.finger_order == 0)[:top]
         for rank, i in enumerate(u):
             tcp = T_world[i, :3, 3] + HANDE.tcp_offset * T_world[i, :3, 2]
             t.add_row(
                 str(rank + 1),
+                str(pair[i] + 1),
                 f"{gs.quality[i]:.3f}",
                 f"{gs.width[i] * 1e3:.1f}",
                 " ".join(f"{v:+.3f}" for v in tcp),

@@ -31,7 +31,7 @@ I64 = NDArray[np.int64]
 B = NDArray[np.bool_]
 
 PLANAR_DEG = 1.0  # a facet whose faces' normals all lie within this of its normal is planar
-CLOUD_SPACING = 0.0007  # [m] target spacing of the dense cloud the patch test reads
+CLOUD_SPACING = 0.001  # [m] target spacing of the dense cloud the patch test reads
 MAX_CLOUD = 60_000  # cap on the cloud's points; on large parts the spacing grows
 
 
@@ -139,11 +139,11 @@ class SurfaceCloud:
     ) -> tuple[I64, I64, F64, F64]:
         """Cloud points in the footprint cylinders: (owner, point index, s, radial), s > 0
         beyond the pad plane toward the pad."""
-        n = len(contacts)
-        lists = self.tree.query_ball_point(contacts, math.hypot(radius, reach))
-        counts = np.fromiter((len(x) for x in lists), dtype=np.int64, count=n)
-        idx = np.fromiter((i for x in lists for i in x), dtype=np.int64, count=int(counts.sum()))
-        owner = np.repeat(np.arange(n), counts)
+        near = cKDTree(contacts).sparse_distance_matrix(
+            self.tree, math.hypot(radius, reach), output_type="ndarray"
+        )
+        owner = np.asarray(near["i"], dtype=np.int64)
+        idx = np.asarray(near["j"], dtype=np.int64)
         rel = self.points[idx] - contacts[owner]
         d = squeeze[owner]
         s = -(rel * d).sum(axis=1)

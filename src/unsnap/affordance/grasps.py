@@ -7,7 +7,8 @@ sample's normal finds the opposite contact; keep pairs inside the friction cone 
 jaw (`grasp_antipodal`) and whose pads meet the surface at both contacts (the pad-patch
 test, `grasp_surface`) -> gripper poses swept about the contact axis, at the midpoint
 (`grasp_poses`) -> collision-free against the part and every obstacle (`grasp_collision`)
--> scored and ranked (`grasp_scoring`) -> a `GraspSet`, cached per mesh, obstacles,
+-> scored (`grasp_scoring`) and ranked distinct contact pairs first (`grasp_diversity`) -> a
+`GraspSet`, cached per mesh, obstacles,
 gripper and settings (`grasp_cache`).
 
 Everything is in the part frame: the part mesh's own coordinates; obstacles (other parts,
@@ -33,6 +34,7 @@ from unsnap.affordance.grasp_collision import (
     is_mirror_symmetric,
 )
 from unsnap.affordance.grasp_config import GraspPlannerConfig, ScoreWeights
+from unsnap.affordance.grasp_diversity import diverse_order
 from unsnap.affordance.grasp_facets import cluster_facets
 from unsnap.affordance.grasp_poses import FLIP_Z, retreat, sweep_poses
 from unsnap.affordance.grasp_rays import RayScene
@@ -107,7 +109,9 @@ def plan_grasps(
     obstacles: meshes already in the part frame that the gripper must not touch.
     R_world_part: (3, 3) the part's orientation in the world, to express the preferred
         approach (world frame) in the part frame; identity when None.
-    Returns at most `config.max_candidates` grasps, each in both finger orders.
+    Returns at most `config.max_candidates` grasps, each in both finger orders, ranked so
+    that the first k grasps lie on k distinct contact pairs while there are that many (see
+    `grasp_diversity`); `meta["counts"]["distinct_pairs"]` counts the pairs kept.
     """
     cfg = config or GraspPlannerConfig()
     timings: dict[str, float] = {}
@@ -245,7 +249,8 @@ def plan_grasps(
     quality = scoring.combine(terms, cfg.weights) * scoring.depth_factor(
         depth, 0.5 * gripper.pad_depth
     )
-    order = np.argsort(-quality, kind="stable")[: cfg.max_candidates]
+    # distinct pairs first: every pair's best pose, then every pair's second best, ...
+    order = diverse_order(pair_idx, quality)[: cfg.max_candidates]
     lap("scoring")
 
     n = len(order)
@@ -280,6 +285,7 @@ def plan_grasps(
             "rejected_fcl": stats.fcl,
             "rejected_containment": stats.containment,
             "grasps": n,
+            "distinct_pairs": int(np.unique(pair_idx[order]).size),
         },
         "timings_s": timings,
     }
