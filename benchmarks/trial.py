@@ -7,7 +7,8 @@ the arms) until `--seconds` of session time. Timers wrapped around the calls spl
 wall time into
 
 - physics: `SimCell.step` (the joint servos' setpoints, the grippers, the snap-fit force
-  law's step hook and `mujoco.mj_step`; the hook and mj_step also shown on their own),
+  law's step hook, the contact gate and `mujoco.mj_step`; the hooks and mj_step also shown
+  on their own),
 - control: `ArmController.tick` of every arm (mode reference, safety, IK),
 - affordance: `Session.view` (the operator's screen: grasp candidates, arrows) and
   `Session._approach` (grasp selection and the snap),
@@ -33,6 +34,7 @@ from typing import Any
 
 import mujoco
 
+from unsnap.robots.sim.contact_gate import ContactGate
 from unsnap.teleop.build import build_session
 from unsnap.teleop.phases import Phase
 from unsnap.teleop.session_config import SessionConfig
@@ -73,7 +75,10 @@ def main() -> None:
     timers = Timers()
     cell = s.cell
     cell.step = timers.wrap("physics", cell.step)  # type: ignore[method-assign]
-    cell._hooks[:] = [timers.wrap("snap-fit hook", h) for h in cell._hooks]
+    cell._hooks[:] = [
+        timers.wrap("contact gate" if isinstance(h, ContactGate) else "snap-fit hook", h)
+        for h in cell._hooks
+    ]
     for ctl in s.controllers.values():
         ctl.tick = timers.wrap("control", ctl.tick)  # type: ignore[method-assign]
     s.view = timers.wrap("affordance: view", s.view)  # type: ignore[method-assign]
@@ -152,7 +157,8 @@ def main() -> None:
     line("physics", tot["physics"], timers.calls["physics"])
     line("mj_step", tot["mj_step"], timers.calls["mj_step"], indent="  ")
     line("snap-fit hook", tot["snap-fit hook"], timers.calls["snap-fit hook"], indent="  ")
-    other = tot["physics"] - tot["mj_step"] - tot["snap-fit hook"]
+    line("contact gate", tot["contact gate"], timers.calls["contact gate"], indent="  ")
+    other = tot["physics"] - tot["mj_step"] - tot["snap-fit hook"] - tot["contact gate"]
     line("servos, grippers", other, indent="  ")
     line("control", tot["control"], timers.calls["control"])
     line("affordance", affordance)

@@ -16,6 +16,7 @@ from unsnap.assembly.model import Assembly
 from unsnap.errors import ConfigError
 from unsnap.robots.sim.appliance import appliance_for, attach_snapfits
 from unsnap.robots.sim.cell import CellConfig
+from unsnap.robots.sim.contact_gate import gate_contacts
 from unsnap.robots.sim.sim import SimCell
 from unsnap.robots.sim.variation import (
     PhysicsVariation,
@@ -127,6 +128,7 @@ def build_session(
     ground_truth: bool = True,
     variation: PhysicsVariation | None = None,
     camera_rate: float = 0.0,
+    contact_gate: bool = True,
 ) -> Session:
     """A session on a fresh simulated cell. The same seed gives the same operator and
     the same sensor noise. Without `ground_truth` the session knows only what hardware
@@ -136,7 +138,9 @@ def build_session(
     stands, sensor noise); the session and the operator still see the nominal assembly.
     A recorded session with `camera_rate` [Hz] > 0 also records the cell's camera (colour
     and depth, `RECORD_CAMERA_SIZE`) at that rate; rendering reads the cell, so the
-    session runs exactly as without it."""
+    session runs exactly as without it. `contact_gate` skips MuJoCo's collision test
+    between parts that sit on their hooks while they cannot touch (exact: the same physics,
+    `robots.sim.contact_gate`); off, every step tests them."""
     if camera_rate < 0 or not np.isfinite(camera_rate):
         raise ConfigError(
             f"camera rate {camera_rate:g} Hz must be 0 (off) or more", field="camera_rate"
@@ -163,6 +167,10 @@ def build_session(
     if physics_asm is not asm:
         law["lateral"] = resolve_lateral_modes(asm)
     laws = attach_snapfits(cell, physics_asm, **law) if snapfits else []
+    # the parts that sit nested on their hooks: MuJoCo's collision test between them is
+    # skipped, exactly, while they cannot touch (robots.sim.contact_gate)
+    if contact_gate:
+        gate_contacts(cell, sorted({(m.catch_part, m.hook_part) for m in physics_asm.mates}))
 
     names = [[m.name for m in law.mates] for law in laws]
 

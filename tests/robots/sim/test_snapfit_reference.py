@@ -141,7 +141,7 @@ def test_a_whole_session_gives_the_reference_forces_at_every_step() -> None:
 
     s = build_session(SessionConfig(timeout=16.0), seed=1)
     cell = s.cell
-    (law,) = cell._hooks
+    (law,) = [h for h in cell._hooks if isinstance(h, SnapFitForces)]
     ref_data = mujoco.MjData(cell.model)
     mujoco.mj_copyData(ref_data, cell.model, cell.data)
     ref = Reference(law, ref_data)
@@ -154,7 +154,7 @@ def test_a_whole_session_gives_the_reference_forces_at_every_step() -> None:
         worst[0] = max(worst[0], float(np.abs(law._qfrc - ref.qfrc).max()))
         _agree(law, ref)
 
-    cell._hooks[:] = [both]
+    cell._hooks[:] = [both if h is law else h for h in cell._hooks]
     while not s.phase.terminal and not law.all_released:
         s.tick()
     assert law.all_released and not law.any_damaged  # the comparison covered the release

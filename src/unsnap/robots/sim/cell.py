@@ -275,6 +275,12 @@ def build_spec(config: CellConfig) -> mujoco.MjSpec:
             _add_geom(body, spec, f"{b.name}_geom{k}", g)
         # Give the body the stated mass by scaling the geoms' inferred density.
         body.explicitinertial = False
+    # One body-pair exclusion per two free bodies, disarmed once compiled (`build_model`):
+    # robots.sim.contact_gate switches it on while the two cannot touch.
+    free = [body.name for body in config.bodies if body.free]
+    for i, first in enumerate(free):
+        for second in free[i + 1 :]:
+            spec.add_exclude(bodyname1=first, bodyname2=second)
     for i, arm in enumerate(config.arms):
         del i
         add_servos(spec, prefix=arm.prefix, params=config.arm_params)
@@ -307,7 +313,18 @@ def build_model(config: CellConfig) -> mujoco.MjModel:
         model.body_mass[bid] = b.mass
         model.body_inertia[bid] *= scale
     _servo_damping_as_joint_damping(model, config)
+    disarm_exclusions(model)
     return model
+
+
+def disarm_exclusions(model: mujoco.MjModel) -> None:
+    """Every free-body pair back in MuJoCo's collision test: the exclusions `build_spec`
+    compiles get signature 0, which no body pair has."""
+    free = model.jnt_bodyid[model.jnt_type == mujoco.mjtJoint.mjJNT_FREE]
+    for k, sig in enumerate(model.exclude_signature):
+        b1, b2 = int(sig) >> 16, int(sig) & 0xFFFF
+        if b1 in free and b2 in free:
+            model.exclude_signature[k] = 0
 
 
 def home_qpos(config: CellConfig, model: mujoco.MjModel) -> np.ndarray:

@@ -27,7 +27,7 @@ from unsnap.robots.base import (
     clip_gripper_command,
 )
 from unsnap.robots.hande_geometry import HANDE
-from unsnap.robots.sim.cell import CellConfig, build_model
+from unsnap.robots.sim.cell import CellConfig, build_model, disarm_exclusions
 from unsnap.robots.sim.hande import FINGER_KP
 from unsnap.robots.sim.iiwa import JOINT_NAMES
 
@@ -399,6 +399,11 @@ class SimCell:
         """Back to the home keyframe; grippers open; F/T noise re-seeded."""
         key = mujoco.mj_name2id(self.model, mujoco.mjtObj.mjOBJ_KEY, "home")
         mujoco.mj_resetDataKeyframe(self.model, self.data, key)
+        disarm_exclusions(self.model)  # a contact gate decides again from the new state
+        for h in self._hooks:
+            on_reset = getattr(h, "on_reset", None)
+            if on_reset is not None:
+                on_reset()
         mujoco.mj_forward(self.model, self.data)
         self.rng = np.random.default_rng(self.config.seed if seed is None else seed)
         for arm in self.arms.values():
@@ -408,7 +413,8 @@ class SimCell:
             g.hold_current()
 
     def add_step_hook(self, hook: StepHook) -> None:
-        """Call `hook(cell)` before every physics step (after the servos' setpoints)."""
+        """Call `hook(cell)` before every physics step (after the servos' setpoints); a hook
+        with an `on_reset()` method is also told when the cell is reset."""
         self._hooks.append(hook)
 
     def set_weld_active(self, name: str, active: bool) -> None:
