@@ -137,14 +137,19 @@ def test_no_grasps_says_why_and_exits_1(tmp_path, part, says):
     assert not out.exists()
 
 
-def test_physics_on_a_non_convex_part_is_refused_before_planning(tmp_path, monkeypatch):
+def test_physics_on_an_open_mesh_is_refused_before_planning(tmp_path, monkeypatch):
+    # a closed non-convex part is shaken as its convex decomposition (test_grasp_physics);
+    # an open one has no inside to decompose
     monkeypatch.setattr("unsnap.affordance.grasps.GraspPlanner.plan", _no_planning)
-    mesh = _two_boxes(tmp_path / "ell.stl")
+    box = trimesh.creation.box(extents=[0.03, 0.03, 0.06])
+    box.update_faces(np.arange(len(box.faces)) > 1)  # one side left open
+    mesh = tmp_path / "open.stl"
+    box.export(mesh)
     r = runner.invoke(app, ["grasps", str(mesh), "--physics", "2", "--no-cache"])
     assert r.exit_code == 2, r.output
     flat = _flat(r.output)
-    assert "--physics" in flat and "ell.stl is not convex" in flat and "--convex-hull" in flat
-    assert "Traceback" not in r.output and "allow_convex_hull" not in r.output
+    assert "--physics" in flat and "open.stl is not a closed surface" in flat
+    assert "--convex-hull" in flat and "Traceback" not in r.output
 
 
 def test_out_is_written_before_the_shake(tmp_path, monkeypatch):

@@ -51,15 +51,13 @@ def _resolve_part(part: str, assembly: Path | None, table: bool) -> tuple[Any, l
     return mesh, obstacles, T_world_part, f"part {name!r} of assembly {asm.name!r}"
 
 
-def _check_convex(mesh: Any, what: str) -> None:
-    """Refuse a non-convex part for --physics (MuJoCo would shake its convex hull)."""
-    from unsnap.affordance.grasp_physics import is_convex_enough
-
-    if not is_convex_enough(mesh):
+def _check_shakeable(mesh: Any, what: str) -> None:
+    """Refuse an open mesh for --physics: it has no inside to decompose into convex pieces
+    (a closed non-convex part is shaken as its convex decomposition)."""
+    if not mesh.is_watertight:
         raise ConfigError(
-            f"{what} is not convex (volume {abs(mesh.volume) * 1e6:.3g} cm^3, convex hull "
-            f"{mesh.convex_hull.volume * 1e6:.3g} cm^3) and MuJoCo collides a mesh as its "
-            "convex hull; add --convex-hull to shake the hull anyway, or leave out --physics",
+            f"{what} is not a closed surface, so the physics check cannot decompose it into "
+            "convex pieces; add --convex-hull to shake its convex hull, or leave out --physics",
             field="--physics",
         )
 
@@ -154,16 +152,18 @@ def grasps(
         typer.Option(
             min=0,
             max=200,
-            help="Lift-and-shake the N best grasps in MuJoCo and report how many hold.",
+            help="Lift-and-shake the N best grasps (distinct contact pairs) in MuJoCo with the "
+            "session's Hand-E model and grip force, and report how many hold; a non-convex part "
+            "is shaken as its convex decomposition (CoACD, cached beside the grasps).",
         ),
     ] = 0,
     convex_hull: Annotated[
         bool,
         typer.Option(
             "--convex-hull",
-            help="With --physics on a part that is not convex: shake it as its convex hull "
-            "(what MuJoCo collides; optimistic for grasps in hollows). Without it such a "
-            "part is refused before planning.",
+            help="With --physics: shake the part as its convex hull instead of its convex "
+            "decomposition (faster; optimistic for grasps in hollows; the only way for an "
+            "open mesh).",
         ),
     ] = False,
 ) -> None:
@@ -188,7 +188,7 @@ def grasps(
         cfg = GraspPlannerConfig.from_yaml(config) if config is not None else GraspPlannerConfig()
         mesh, obstacles, T_world_part, what = _resolve_part(part, assembly, table)
         if physics and not convex_hull:
-            _check_convex(mesh, what)
+            _check_shakeable(mesh, what)
         planner = GraspPlanner(
             cfg, cache_dir=None if no_cache else (cache_dir or default_cache_dir())
         )
@@ -254,8 +254,11 @@ def grasps(
     if physics and len(gs):
         from unsnap.affordance.grasp_physics import hold_fraction
 
+        kw: dict[str, Any] = {}
+        if not no_cache:  # the decomposition is cached beside the grasps
+            kw["cache_dir"] = cache_dir or default_cache_dir()
         try:
-            frac, trials = hold_fraction(mesh, gs, top=physics, allow_convex_hull=convex_hull)
+            frac, trials = hold_fraction(mesh, gs, top=physics, allow_convex_hull=convex_hull, **kw)
         except UnsnapError as e:
             print_error(console, e)
             raise typer.Exit(2) from None
@@ -263,4 +266,23 @@ def grasps(
         console.print(
             f"  physics: {sum(tr.held for tr in trials)}/{len(trials)} held "
             f"({frac:.0%}), worst slip {worst * 1e3:.1f} mm"
+            + ("" if convex_hull else " (shaken as its convex decomposition)")
         )
+        if out is not None:
+            gs.meta["physics"] = {
+                "shape": "convex hull" if convex_hull else "convex decomposition",
+                "held_fraction": frac,
+                "trials": [
+                    {
+                        "rank": i + 1,
+                        "held": tr.held,
+                        "slip_position_m": tr.slip_position,
+                        "slip_angle_rad": tr.slip_angle,
+                        "finger_drift_m": tr.finger_drift,
+                        "reason": tr.reason,
+                    }
+                    for i, tr in enumerate(trials)
+                ],
+            }
+            gs.save(out)
+            console.print(f"  wrote the physics results into {out}")

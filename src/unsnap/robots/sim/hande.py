@@ -10,6 +10,7 @@ force, as the real Hand-E's force setting does.
 from __future__ import annotations
 
 import mujoco
+import numpy as np
 
 from unsnap.robots.hande_geometry import HANDE, HandEGeometry
 from unsnap.robots.sim.iiwa import collision_bits
@@ -114,3 +115,22 @@ def add_ft_sensor(spec: mujoco.MjSpec, *, prefix: str) -> None:
         s = spec.add_sensor(name=f"{prefix}ft_{kind}", type=typ)
         s.objtype = mujoco.mjtObj.mjOBJ_SITE
         s.objname = f"{prefix}ft"
+
+
+def finger_servo_damping_into_joints(model: mujoco.MjModel, *, prefix: str) -> None:
+    """Move the finger servos' damping into the finger joints, critically damped, as the
+    cell does for every servo once compiled (`cell._servo_damping_as_joint_damping`, whose
+    reasons hold here): joint damping 2 sqrt(kp m) with m the finger's own inertia along
+    its slide (its mass plus armature; a slide's diagonal inertia does not depend on the
+    pose), and no kv in the actuator. For a model other than the cell's, such as the grasp
+    physics check, so that its fingers move as the session's do."""
+    data = mujoco.MjData(model)
+    mujoco.mj_forward(model, data)
+    M = np.zeros((model.nv, model.nv))
+    mujoco.mj_fullM(model, data, M)
+    for side in ("left", "right"):
+        a = mujoco.mj_name2id(model, mujoco.mjtObj.mjOBJ_ACTUATOR, f"{prefix}finger_{side}")
+        dof = model.jnt_dofadr[model.actuator_trnid[a, 0]]
+        kp = model.actuator_gainprm[a, 0]
+        model.dof_damping[dof] += 2.0 * np.sqrt(kp * M[dof, dof])
+        model.actuator_biasprm[a, 2] = 0.0
