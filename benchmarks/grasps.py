@@ -1,8 +1,13 @@
-"""Grasp planning speed: the built-in condenser cover and generated parts of about 1e3, 1e4
-and 1e5 faces, with the time split by stage, candidates per second, the cached-lookup time,
-and how planning time grows with the face count (slope of log time vs log faces; 1 = linear).
+"""Grasp planning speed and quality: the built-in condenser cover, a box, generated curved
+parts (ellipsoid, torus, scan-like blobs; `grasp_shapes`) and rounded boxes of about 1e3,
+1e4 and 1e5 faces. Per part: faces, time (split by stage), grasps, distinct contact pairs,
+% of grasps with both normals inside the mu = 0.4 and 0.5 cones, the cached-lookup time;
+with --physics N the fraction of the N best (distinct pairs) that hold in the shake on the
+part's convex decomposition and the AUC of the quality score for predicting hold over the
+shaken grasps. Ends with how planning time grows with the face count (slope of log time vs
+log faces; 1 = linear).
 
-Run: python benchmarks/grasps.py [--repeat 3] [--physics 0]
+Run: python benchmarks/grasps.py [--repeat 3] [--physics 20]
 """
 
 from __future__ import annotations
@@ -15,10 +20,42 @@ from typing import Any
 
 import numpy as np
 
-from unsnap.affordance.grasp_primitives import rounded_box
+from unsnap.affordance.grasp_antipodal import cone_cosines
+from unsnap.affordance.grasp_primitives import primitive, rounded_box
+from unsnap.affordance.grasp_shapes import curved_shapes
 from unsnap.affordance.grasps import GraspPlanner, plan_grasps
 
-STAGES = ("prepare", "facets", "sampling", "rays", "poses", "collision", "scoring", "output")
+STAGES = (
+    "prepare",
+    "facets",
+    "sampling",
+    "rays",
+    "patch",
+    "poses",
+    "collision",
+    "scoring",
+    "output",
+)
+
+
+def in_cone(gs: Any, mu: float) -> float:
+    """Fraction of grasps whose two normals both lie inside the cone of half-angle atan(mu)."""
+    u = gs.unique()
+    if len(u) == 0:
+        return float("nan")
+    c1, c2 = cone_cosines(u.contacts[:, 0], u.normals[:, 0], u.contacts[:, 1], u.normals[:, 1])
+    c = float(np.cos(np.arctan(mu)))
+    return float(np.mean((c1 >= c) & (c2 >= c)))
+
+
+def auc(score: Any, label: Any) -> float:
+    """Area under the ROC curve of `score` for the boolean `label` (Mann-Whitney, ties half)."""
+    s, y = np.asarray(score, float), np.asarray(label, bool)
+    pos, neg = s[y], s[~y]
+    if len(pos) == 0 or len(neg) == 0:
+        return float("nan")
+    diff = pos[:, None] - neg[None, :]
+    return float(((diff > 0).sum() + 0.5 * (diff == 0).sum()) / diff.size)
 
 
 def _cases() -> list[tuple[str, Any, list[Any], Any]]:
@@ -32,6 +69,9 @@ def _cases() -> list[tuple[str, Any, list[Any], Any]]:
         cases.append((f"cover ({asm.target})", mesh, obstacles, T))
     except ImportError as e:  # the assembly package is optional for this benchmark
         print(f"(no built-in assembly: {e})")
+    cases.append(("box 40x35x100", primitive("box:0.04,0.035,0.1"), [], np.eye(4)))
+    for name, mesh in curved_shapes().items():
+        cases.append((name, mesh, [], np.eye(4)))
     for faces in (1_000, 10_000, 100_000):
         m = rounded_box((0.045, 0.035, 0.09), faces=faces, roundness=0.35)
         cases.append((f"rounded box ~{faces:.0e}", m, [], np.eye(4)))
@@ -45,6 +85,7 @@ def main() -> None:
     args = ap.parse_args()
 
     rows = []
+    shaken: list[tuple[float, bool]] = []
     for name, mesh, obstacles, T in _cases():
         runs = []
         for _ in range(args.repeat):
@@ -77,16 +118,22 @@ def main() -> None:
             f"{c['rejected_lattice']}, fcl checked {c['checked_fcl']} (rejected {c['rejected_fcl']}, "
             f"containment {c['rejected_containment']})"
         )
-        if args.physics:
+        print(
+            f"  {gs.n_grasps} grasps on {c['distinct_pairs']} distinct contact pairs; in the "
+            f"mu = 0.4 cone {in_cone(gs, 0.4):.0%}, mu = 0.5 {in_cone(gs, 0.5):.0%}; "
+            f"{wall / max(len(mesh.faces) / 3000, 1e-9):.2f} s per 3k faces"
+        )
+        if args.physics and gs.n_grasps and len(mesh.faces) <= 20_000:
             from unsnap.affordance.grasp_physics import hold_fraction
-            from unsnap.errors import MeshError
 
-            try:
-                frac, trials = hold_fraction(mesh, gs, top=args.physics)
-            except MeshError as e:
-                print(f"  physics: skipped ({e})")
-            else:
-                print(f"  physics: {sum(tr.held for tr in trials)}/{len(trials)} held ({frac:.0%})")
+            frac, trials = hold_fraction(mesh, gs, top=args.physics)
+            best = gs.top(args.physics)
+            held = [t.held for t in trials]
+            shaken.extend(zip(best.quality, held, strict=True))
+            print(
+                f"  physics: {sum(held)}/{len(trials)} of the best distinct grasps held "
+                f"({frac:.0%}); quality AUC for hold {auc(best.quality, held):.2f}"
+            )
 
     gen = [(f, w) for n, f, w, _, _ in rows if n.startswith("rounded")]
     if len(gen) >= 2:
@@ -98,6 +145,12 @@ def main() -> None:
         )
         for (f0, w0), (f1, w1) in itertools.pairwise(gen):
             print(f"  {f0} -> {f1} faces (x{f1 / f0:.1f}): time x{w1 / w0:.2f}")
+    if shaken:
+        q, h = zip(*shaken, strict=True)
+        print(
+            f"\nquality vs hold over all {len(shaken)} shaken grasps: AUC {auc(q, h):.2f}, "
+            f"held {np.mean(h):.0%}"
+        )
     cover = [r for r in rows if r[0].startswith("cover")]
     if cover:
         w = cover[0][2]

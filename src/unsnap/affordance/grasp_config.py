@@ -25,17 +25,21 @@ class ScoreWeights:
     center_of_mass: closeness of the grasp axis to the part's centre of mass.
     facet_area: contact facets at least as large as a finger pad.
     approach: approach direction close to `GraspPlannerConfig.preferred_approach`.
+    hold: the predicted probability of holding through the physics check's shake
+        (`grasp_hold`, calibrated on generated curved parts); weighted so that it ranks
+        and the other terms break its ties.
     """
 
     alignment: float = 1.0
     center_of_mass: float = 1.0
     facet_area: float = 0.5
     approach: float = 0.25
+    hold: float = 8.0
 
     def __post_init__(self) -> None:
         for f in dataclasses.fields(self):
             check_range(getattr(self, f.name), field=f"weights.{f.name}", low=0.0, high=100.0)
-        if self.alignment + self.center_of_mass + self.facet_area + self.approach <= 0:
+        if sum(getattr(self, f.name) for f in dataclasses.fields(self)) <= 0:
             raise ConfigError("at least one weight must be positive", field="weights")
 
 
@@ -59,6 +63,10 @@ class GraspPlannerConfig:
     patch_tolerance: the pad-patch test's allowance: within the pad's footprint about a
         contact (a disc of the pad's half width, perpendicular to the squeeze), no surface
         point may stand out beyond the pad plane by more than this (pad compliance) [m].
+    min_hold_probability: pairs whose predicted probability of holding through the
+        physics check's shake (`grasp_hold`) is below this are dropped; 0 keeps all. On the
+        generated curved parts 0.8 keeps the grasps of which ~94 % hold, but only 1-4
+        distinct pairs per blob or ellipsoid (13 on the torus) [-].
     min_patch_radius: a contact's patch (where the surface stays within `patch_tolerance` of
         the pad plane) must reach at least this far from it: no pads on ridges or spikes [m].
     friction_coefficient: Coulomb friction between pad and part used for the antipodal
@@ -90,6 +98,7 @@ class GraspPlannerConfig:
     surface_spacing: float = 0.0025
     patch_tolerance: float = 0.0005
     min_patch_radius: float = 0.0015
+    min_hold_probability: float = 0.0
     friction_coefficient: float = 0.4
     min_width: float = 0.001
     max_width: float | None = None
@@ -115,6 +124,7 @@ class GraspPlannerConfig:
         check_range(self.surface_spacing, field="surface_spacing", low=1e-4, high=0.5, unit="m")
         check_range(self.patch_tolerance, field="patch_tolerance", low=0.0, high=0.01, unit="m")
         check_range(self.min_patch_radius, field="min_patch_radius", low=0.0, high=0.05, unit="m")
+        check_range(self.min_hold_probability, field="min_hold_probability", low=0.0, high=1.0)
         check_range(
             self.friction_coefficient,
             field="friction_coefficient",

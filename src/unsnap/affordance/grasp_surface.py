@@ -33,6 +33,7 @@ B = NDArray[np.bool_]
 PLANAR_DEG = 1.0  # a facet whose faces' normals all lie within this of its normal is planar
 CLOUD_SPACING = 0.001  # [m] target spacing of the dense cloud the patch test reads
 MAX_CLOUD = 60_000  # cap on the cloud's points; on large parts the spacing grows
+PATCH_DEPTH = 0.0003  # [m] how far a pad presses into the surface, for the patch's centroid
 
 
 def planar_faces(mesh: trimesh.Trimesh, facets: Facets, *, angle_deg: float = PLANAR_DEG) -> B:
@@ -108,11 +109,14 @@ def merge_samples(a: ContactSamples, b: ContactSamples) -> ContactSamples:
 class PatchResult:
     """Per contact: ok (the pad meets the surface at the contact), patch_radius [m] (how far
     from the contact the surface stays within the tolerance of the pad plane, capped at the
-    footprint radius) and protrusion [m] (the most any footprint point stands out)."""
+    footprint radius), protrusion [m] (the most any footprint point stands out) and
+    centroid (n, 3) [m]: the mean of the footprint points within `PATCH_DEPTH` of the most
+    outstanding one, where a pad pressing in by that much touches."""
 
     ok: B
     patch_radius: F64
     protrusion: F64
+    centroid: F64
 
 
 class SurfaceCloud:
@@ -183,16 +187,25 @@ class SurfaceCloud:
         n = len(contacts)
         if n == 0:
             z = np.zeros(0)
-            return PatchResult(np.zeros(0, dtype=bool), z, z.copy())
-        owner, _, s, rad = self._footprint(contacts, squeeze, radius, reach)
+            return PatchResult(np.zeros(0, dtype=bool), z, z.copy(), np.zeros((0, 3)))
+        owner, idx, s, rad = self._footprint(contacts, squeeze, radius, reach)
         prot = np.zeros(n)
         np.maximum.at(prot, owner, s)
+        top = np.full(n, -np.inf)
+        np.maximum.at(top, owner, s)
+        touch = s >= top[owner] - PATCH_DEPTH
+        total = np.zeros((n, 3))
+        np.add.at(total, owner[touch], self.points[idx[touch]])
+        count = np.bincount(owner[touch], minlength=n)
+        centroid = np.where(
+            count[:, None] > 0, total / np.maximum(count, 1)[:, None], np.asarray(contacts, float)
+        )
         # the patch ends at the nearest footprint point that falls away beyond the tolerance
         # (within a band below it, so the far side of a thin wall does not count)
         away = (s < -tolerance) & (s >= -3.0 * tolerance)
         edge = np.full(n, radius)
         np.minimum.at(edge, owner[away], rad[away])
-        return PatchResult(prot <= tolerance, edge, prot)
+        return PatchResult(prot <= tolerance, edge, prot, centroid)
 
 
 def find_pad_pairs(

@@ -36,6 +36,7 @@ from unsnap.affordance.grasp_collision import (
 from unsnap.affordance.grasp_config import GraspPlannerConfig, ScoreWeights
 from unsnap.affordance.grasp_diversity import diverse_order
 from unsnap.affordance.grasp_facets import cluster_facets
+from unsnap.affordance.grasp_hold import hold_term, roll_arm
 from unsnap.affordance.grasp_poses import FLIP_Z, retreat, sweep_poses
 from unsnap.affordance.grasp_rays import RayScene
 from unsnap.affordance.grasp_sampling import sample_contacts
@@ -188,8 +189,13 @@ def plan_grasps(
     m = len(pairs)
     patch_radius = np.minimum(patch.patch_radius[:m], patch.patch_radius[m:])
     pad_ok = patch.ok[:m] & patch.ok[m:] & (patch_radius >= cfg.min_patch_radius)
-    pairs = pairs.take(np.flatnonzero(pad_ok))
-    patch_radius = patch_radius[pad_ok]
+    roll = roll_arm(patch.centroid[:m], patch.centroid[m:], squeeze, patch_radius)
+    pc1, pc2 = cone_cosines(pairs.p1, pairs.n1, pairs.p2, pairs.n2)
+    likely = hold_term(pc1, pc2, roll) >= cfg.min_hold_probability
+    n_pad_ok = int(pad_ok.sum())
+    keep = pad_ok & likely
+    roll = roll[keep]
+    pairs = pairs.take(np.flatnonzero(keep))
     lap("patch")
 
     T, pair_idx, depth = sweep_poses(
@@ -245,6 +251,7 @@ def plan_grasps(
             pad_area,
         ),
         "approach": scoring.approach_term(T[:, :3, 2], preferred),
+        "hold": hold_term(c1, c2, roll[pair_idx]),
     }
     quality = scoring.combine(terms, cfg.weights) * scoring.depth_factor(
         depth, 0.5 * gripper.pad_depth
@@ -274,7 +281,8 @@ def plan_grasps(
             "samples_facets": n_facet_samples,
             "samples_surface": len(samples) - n_facet_samples,
             "antipodal_pairs": n_antipodal,
-            "rejected_patch": n_antipodal - len(pairs),
+            "rejected_patch": n_antipodal - n_pad_ok,
+            "rejected_unlikely_hold": n_pad_ok - len(pairs),
             "spacing_m": samples.spacing,
             "pairs": len(pairs),
             "poses": len(bad),
