@@ -118,10 +118,12 @@ def main() -> None:
             f"{c['rejected_lattice']}, fcl checked {c['checked_fcl']} (rejected {c['rejected_fcl']}, "
             f"containment {c['rejected_containment']})"
         )
+        budget = 0.5 * max(1.0, len(mesh.faces) / 3000)
         print(
             f"  {gs.n_grasps} grasps on {c['distinct_pairs']} distinct contact pairs; in the "
             f"mu = 0.4 cone {in_cone(gs, 0.4):.0%}, mu = 0.5 {in_cone(gs, 0.5):.0%}; "
-            f"{wall / max(len(mesh.faces) / 3000, 1e-9):.2f} s per 3k faces"
+            f"budget (0.5 s per 3k faces, at least 0.5 s) {budget:.2f} s: "
+            f"{'met' if wall <= budget else 'NOT met'}"
         )
         if args.physics and gs.n_grasps and len(mesh.faces) <= 20_000:
             from unsnap.affordance.grasp_physics import hold_fraction

@@ -180,3 +180,17 @@ def test_cli_shakes_a_non_convex_part_and_writes_the_results(tmp_path):
     physics = doc["meta"]["physics"]
     assert physics["shape"] == "convex decomposition" and physics["held_fraction"] == 1.0
     assert [t["held"] for t in physics["trials"]] == [True, True]
+
+
+@pytest.mark.slow
+def test_thin_walls_get_a_finer_decomposition():
+    from unsnap.affordance.grasp_decomposition import MAX_VOLUME_EXCESS, volume_excess
+
+    # a 120 x 80 x 40 mm tray with 3 mm walls: its hull is 5.3 times its volume; the coarse
+    # rung fattens the walls by 11 %, so the finer one must be taken
+    outer = trimesh.creation.box((0.12, 0.08, 0.04))
+    inner = trimesh.creation.box((0.114, 0.074, 0.04)).apply_translation((0, 0, 0.003))
+    tray = trimesh.boolean.difference([outer, inner], engine="manifold")
+    pieces = convex_pieces(tray)
+    assert volume_excess(tray, pieces) <= MAX_VOLUME_EXCESS
+    assert len(pieces) > 16  # more than the coarse rung allows

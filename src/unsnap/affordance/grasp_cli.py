@@ -262,15 +262,22 @@ def grasps(
         except UnsnapError as e:
             print_error(console, e)
             raise typer.Exit(2) from None
+        from unsnap.affordance.grasp_decomposition import convex_pieces, volume_excess
+
+        pieces = [mesh.convex_hull] if convex_hull else convex_pieces(mesh, **kw)  # memoised
+        excess = volume_excess(mesh, pieces)
         worst = max((tr.slip_position for tr in trials), default=math.nan)
+        shape = "convex hull" if convex_hull else "convex decomposition"
         console.print(
             f"  physics: {sum(tr.held for tr in trials)}/{len(trials)} held "
-            f"({frac:.0%}), worst slip {worst * 1e3:.1f} mm"
-            + ("" if convex_hull else " (shaken as its convex decomposition)")
+            f"({frac:.0%}), worst slip {worst * 1e3:.1f} mm (shaken as its {shape}: "
+            f"{len(pieces)} convex pieces, {excess:+.1%} volume)"
         )
         if out is not None:
             gs.meta["physics"] = {
-                "shape": "convex hull" if convex_hull else "convex decomposition",
+                "shape": shape,
+                "pieces": len(pieces),
+                "volume_excess": excess,
                 "held_fraction": frac,
                 "trials": [
                     {

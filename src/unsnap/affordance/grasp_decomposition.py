@@ -22,19 +22,26 @@ from unsnap.errors import MeshError
 CONVEX_VOLUME_TOLERANCE = 0.01
 """A part counts as convex when its volume is within this fraction of its hull's."""
 
-# CoACD settings: concavity threshold 0.05 (of the part's size) and a shallow tree search;
-# on the generated 40 mm blobs and tori this keeps the pieces' volume within 2-4 % of the
-# part's in 3-6 s on one core (the defaults take 7-11 s for 1-2 % less).
-COACD_SETTINGS = {
-    "threshold": 0.05,
-    "max_convex_hull": 16,
+# CoACD settings, tried in order until the pieces' volume exceeds the part's by at most
+# `MAX_VOLUME_EXCESS` (a piece that bridges a gap or fattens a thin wall would put a finger
+# inside the part): first a concavity threshold of 0.05 (of the part's size) with at most
+# 16 pieces and a shallow tree search, which on the generated 40 mm blobs and tori keeps
+# the excess at 2-4 % in 3-6 s on one core; then 0.01 with no cap on the pieces, which a
+# thin-walled part needs (the 0.8 m condenser cover with 3 mm walls: +170 % at the first,
+# +5.5 % with 51 pieces in 4.4 s at the second).
+_BASE = {
     "preprocess_mode": "off",
     "mcts_iterations": 50,
     "mcts_max_depth": 2,
     "mcts_nodes": 10,
     "seed": 0,
 }
-DECOMPOSITION_VERSION = "coacd-1"
+COACD_LADDER: tuple[dict[str, object], ...] = (
+    {**_BASE, "threshold": 0.05, "max_convex_hull": 16},
+    {**_BASE, "threshold": 0.01, "max_convex_hull": -1},
+)
+MAX_VOLUME_EXCESS = 0.10
+DECOMPOSITION_VERSION = "coacd-2"
 
 _MEMORY: OrderedDict[str, list[trimesh.Trimesh]] = OrderedDict()
 _MEMORY_CAPACITY = 16
@@ -50,7 +57,8 @@ def is_convex_enough(part: trimesh.Trimesh) -> bool:
 def decomposition_key(part: trimesh.Trimesh) -> str:
     h = hashlib.sha256()
     h.update(DECOMPOSITION_VERSION.encode())
-    h.update(repr(sorted(COACD_SETTINGS.items())).encode())
+    h.update(repr([sorted(c.items()) for c in COACD_LADDER]).encode())
+    h.update(repr(MAX_VOLUME_EXCESS).encode())
     h.update(mesh_digest(part).encode())
     return h.hexdigest()[:32]
 
@@ -84,19 +92,32 @@ def convex_pieces(
     return list(pieces)
 
 
+def volume_excess(part: trimesh.Trimesh, pieces: list[trimesh.Trimesh]) -> float:
+    """How much the pieces' total volume exceeds the part's, as a fraction of it."""
+    return float(sum(p.volume for p in pieces) / abs(part.volume) - 1.0)
+
+
 def _coacd(part: trimesh.Trimesh) -> list[trimesh.Trimesh]:
+    """The first rung of `COACD_LADDER` whose excess is within `MAX_VOLUME_EXCESS`, else the
+    rung with the least excess."""
     import coacd
 
     coacd.set_log_level("error")
     mesh = coacd.Mesh(np.asarray(part.vertices, float), np.asarray(part.faces, np.int64))
-    out = []
-    for v, f in coacd.run_coacd(mesh, **COACD_SETTINGS):
-        piece = trimesh.Trimesh(np.asarray(v, float), np.asarray(f, np.int64)).convex_hull
-        if piece.volume > 0:
-            out.append(piece)
-    if not out:
+    best: list[trimesh.Trimesh] = []
+    for settings in COACD_LADDER:
+        out = []
+        for v, f in coacd.run_coacd(mesh, **settings):
+            piece = trimesh.Trimesh(np.asarray(v, float), np.asarray(f, np.int64)).convex_hull
+            if piece.volume > 0:
+                out.append(piece)
+        if out and (not best or volume_excess(part, out) < volume_excess(part, best)):
+            best = out
+        if best and volume_excess(part, best) <= MAX_VOLUME_EXCESS:
+            break
+    if not best:
         raise MeshError("the convex decomposition returned no piece with volume")
-    return out
+    return best
 
 
 def _save(path: Path, pieces: list[trimesh.Trimesh]) -> None:

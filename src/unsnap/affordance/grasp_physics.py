@@ -31,7 +31,7 @@ import numpy as np
 import trimesh
 from numpy.typing import NDArray
 
-from unsnap.affordance.grasp_decomposition import convex_pieces, is_convex_enough
+from unsnap.affordance.grasp_decomposition import convex_pieces, is_convex_enough, volume_excess
 from unsnap.affordance.grasp_set import GraspSet
 from unsnap.errors import check_range
 from unsnap.geometry.se3 import (
@@ -160,6 +160,8 @@ class GraspRig:
                 else convex_pieces(part, cache_dir=cache_dir)
             )
         self.pieces = list(pieces)
+        self.volume_excess = volume_excess(part, self.pieces)
+        """How much the collided pieces' volume exceeds the part's (fraction)."""
         self._mj = mujoco
         self.config = cfg = config or PhysicsCheckConfig()
         self.gripper = g = gripper
