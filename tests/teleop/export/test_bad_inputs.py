@@ -4,12 +4,15 @@ import sys
 
 import numpy as np
 import pytest
+import typer
+from typer.testing import CliRunner
 
 import unsnap.teleop.export.robomimic as rm
 from unsnap.errors import ConfigError, MissingDependencyError
 from unsnap.teleop.export import export_episodes
 from unsnap.teleop.export.inputs import read_all
 from unsnap.teleop.export.lerobot import fixed_rate
+from unsnap.teleop.export_cli import export
 
 from .episodes import make_episode
 
@@ -125,3 +128,22 @@ def test_fixed_rate_for_lerobot(tmp_path):
     odd = read_all([make_episode(tmp_path / "b", period=0.03)])
     with pytest.raises(ConfigError, match="not 1/integer Hz"):
         fixed_rate(odd)
+
+
+def test_the_cli_without_h5py_exits_2_naming_the_extra(tmp_path, monkeypatch):
+    a = make_episode(tmp_path / "a")
+    app = typer.Typer()
+    app.command()(export)
+    app.command("noop")(lambda: None)  # two commands: `export` is then a sub-command by name
+    monkeypatch.setitem(sys.modules, "h5py", None)  # `import h5py` now raises ImportError
+    r = CliRunner().invoke(
+        app,
+        ["export", str(a), "--format", "robomimic", "--out", str(tmp_path / "ds")],
+        env={"COLUMNS": "200"},
+    )
+    assert r.exception is None or isinstance(r.exception, SystemExit), r.output
+    assert r.exit_code == 2, r.output
+    out = " ".join(r.output.split())
+    assert "pip install 'unsnap[dataset]'" in out and "'h5py'" in out, out
+    assert "Traceback" not in r.output
+    _nothing_written(tmp_path, tmp_path / "ds")
