@@ -27,6 +27,7 @@ _SUBAPPS = (
     ("unsnap.affordance.cli", "app", "affordance"),
     ("unsnap.perception.cli", "app", None),
     ("unsnap.teleop.transport_cli", "link_app", "link"),
+    ("unsnap.assembly.cli", "app", "assembly"),
 )
 _COMMANDS = (
     ("unsnap.affordance.grasp_cli", "grasps", "affordance:grasps"),
