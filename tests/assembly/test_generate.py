@@ -136,3 +136,18 @@ def test_release_directions_of_a_generated_file_are_finite_and_within_budget(see
     assert all(math.isfinite(x) for x in d.direction_world)
     assert 0 < d.peak_force <= release_force_budget()
     assert d.peak_force <= d.straight_pull_force < math.inf
+
+
+@pytest.mark.slow
+def test_affordance_directions_cli_runs_on_a_generated_file(tmp_path):
+    import json
+
+    _mount_subapps()
+    path, out = tmp_path / "gen.yaml", tmp_path / "dirs.json"
+    write_generated(4, path)
+    r = runner.invoke(app, ["affordance", "directions", str(path), "--json", str(out)])
+    assert r.exit_code == 0, r.output
+    d = json.loads(out.read_text())["direction"]
+    assert d["peak_force_N"] is not None and 0 < d["peak_force_N"] <= release_force_budget()
+    assert all(math.isfinite(x) for x in d["direction_world"])
+    assert d["release_order"], "no mate released"
