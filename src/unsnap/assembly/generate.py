@@ -53,7 +53,11 @@ _GUIDES = (
 RANGES: dict[str, Range] = {
     # -- the housing (an outdoor air-conditioner unit, like the built-in one)
     "housing_width": Range(
-        0.55, 0.95, "m", "residential split-AC outdoor units, order of magnitude; " + _BUILTIN
+        0.55,
+        0.95,
+        "m",
+        "residential split-AC outdoor units, our order-of-magnitude estimate (no catalogue read); "
+        + _BUILTIN,
     ),
     "housing_depth": Range(0.25, 0.40, "m", "as housing_width (built-in: 0.30 m)"),
     "housing_height": Range(0.40, 0.70, "m", "as housing_width (built-in: 0.55 m)"),
@@ -90,12 +94,16 @@ RANGES: dict[str, Range] = {
         5.0,
         10.0,
         "L/h",
-        _GUIDES + ": L >= ~5 h keeps the root strain low; built-in 6.7 and 8.3",
+        "L >= ~5 h is a design-guide rule of thumb (not checked against a guide's text here); "
+        "the strain it limits, eps = 1.5 h y / L^2, is from " + _GUIDES + "; built-in 6.7 and 8.3",
     ),
     "beam_width_ratio": Range(2.0, 5.0, "b/h", "built-in 3.3 and 4.0"),
     "undercut": Range(0.0008, 0.0025, "m", "built-in 1.5 and 2 mm"),
     "entry_angle": Range(
-        15.0, 30.0, "deg", "lead-in angle, typically 15-30 deg (" + _GUIDES + "); built-in 30"
+        15.0,
+        30.0,
+        "deg",
+        "common lead-in angles (rule of thumb, not checked against a guide's text here); built-in 30",
     ),
     "return_angle": Range(
         30.0,
