@@ -113,7 +113,12 @@ def test_a_hand_without_valid_depth_gives_no_pose(K640, case):
     hl = synthetic_landmarks(view, T_cam_model=T)
     result = _track(depth, hl, K640)
     assert result.pose is None
-    assert result.status in ("too_few_keypoints", "frame_keypoints_missing", "implausible_scale")
+    assert result.status in (
+        "no_depth",
+        "too_few_keypoints",
+        "frame_keypoints_missing",
+        "implausible_scale",
+    )
 
 
 def test_the_same_scene_with_valid_depth_gives_the_true_pose(K640):
