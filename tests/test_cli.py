@@ -43,6 +43,14 @@ def test_every_command_has_help_with_an_example(cmd):
     assert "Example" in r.output or "example" in r.output
 
 
+def test_install_hints_in_help_keep_their_extra():
+    """rich reads [ray] as markup and would print `pip install 'unsnap'`: the extra stays."""
+    _mount_subapps()
+    r = runner.invoke(app, ["collect", "--help"], env={"COLUMNS": "200"})
+    assert r.exit_code == 0, r.output
+    assert "pip install 'unsnap[ray]'" in r.output
+
+
 def test_demo_rejects_an_unknown_method_naming_the_choices():
     r = runner.invoke(app, ["demo", "--headless", "--method", "magic"])
     assert r.exit_code == 2

@@ -227,7 +227,7 @@ def collect(
     ),
     executor: str = typer.Option(
         "local",
-        help="local (worker processes) or ray (needs the extra: `pip install 'unsnap[ray]'`).",
+        help="local (worker processes) or ray (needs the extra: `pip install 'unsnap\\[ray]'`).",
     ),
     workers: int = typer.Option(2, min=1, help="local: worker processes (1: in this process)."),
     address: str | None = typer.Option(
