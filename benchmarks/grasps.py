@@ -21,6 +21,7 @@ from typing import Any
 import numpy as np
 
 from unsnap.affordance.grasp_antipodal import cone_cosines
+from unsnap.affordance.grasp_config import GraspPlannerConfig, ScoreWeights
 from unsnap.affordance.grasp_primitives import primitive, rounded_box
 from unsnap.affordance.grasp_shapes import curved_shapes
 from unsnap.affordance.grasps import GraspPlanner, plan_grasps
@@ -82,7 +83,14 @@ def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--repeat", type=int, default=3, help="runs per case; the median is shown")
     ap.add_argument("--physics", type=int, default=0, help="lift-and-shake the N best per case")
+    ap.add_argument(
+        "--hold-weight",
+        type=float,
+        default=8.0,
+        help="weight of the hold term in the quality (the planner's default is 0; 8 ranks by it)",
+    )
     args = ap.parse_args()
+    cfg = GraspPlannerConfig(weights=ScoreWeights(hold=args.hold_weight))
 
     rows = []
     shaken: list[tuple[float, bool]] = []
@@ -90,7 +98,9 @@ def main() -> None:
         runs = []
         for _ in range(args.repeat):
             t0 = time.perf_counter()
-            gs = plan_grasps(mesh, obstacles=obstacles, R_world_part=T[:3, :3], part_name=name)
+            gs = plan_grasps(
+                mesh, obstacles=obstacles, R_world_part=T[:3, :3], part_name=name, config=cfg
+            )
             runs.append((time.perf_counter() - t0, gs))
         wall = statistics.median(r[0] for r in runs)
         gs = min(runs, key=lambda r: abs(r[0] - wall))[1]

@@ -7,6 +7,7 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
+from unsnap.affordance.grasp_config import ScoreWeights
 from unsnap.affordance.grasp_hold import hold_term, roll_arm
 from unsnap.affordance.grasp_physics import hold_fraction
 from unsnap.affordance.grasp_primitives import primitive
@@ -55,7 +56,7 @@ def test_filter_keeps_flat_grasps_and_thins_curved_ones():
 def test_quality_predicts_hold_on_a_part_it_was_not_fitted_on(tmp_path):
     # fitted on the 40 x 32 x 26 ellipsoid, the torus and blobs 0-3; this one is new
     part = ellipsoid((0.036, 0.030, 0.024))
-    gs = plan_grasps(part)
+    gs = plan_grasps(part, config=GraspPlannerConfig(weights=ScoreWeights(hold=8.0)))
     _, trials = hold_fraction(part, gs, top=20, cache_dir=tmp_path)
     held = [t.held for t in trials]
     assert 0 < sum(held) < len(held)  # a real mix to rank (35 % held when measured)

@@ -26,15 +26,19 @@ class ScoreWeights:
     facet_area: contact facets at least as large as a finger pad.
     approach: approach direction close to `GraspPlannerConfig.preferred_approach`.
     hold: the predicted probability of holding through the physics check's shake
-        (`grasp_hold`, calibrated on generated curved parts); weighted so that it ranks
-        and the other terms break its ties.
+        (`grasp_hold`, calibrated on generated curved parts). Off by default: on the
+        built-in, thin-walled cover (outside what it was calibrated on) a weight of 8 moved
+        the session's grasp to ones that pull harder (proposed method, seeds 0-9: the
+        pulling arm's peak mount force 86 +- 8 N -> 97 +- 17 N, seed 1 71 -> 139 N of the
+        150 N limit). Give it a weight (8 ranks by it, the others break its ties) for
+        curved parts, or filter with `GraspPlannerConfig.min_hold_probability`.
     """
 
     alignment: float = 1.0
     center_of_mass: float = 1.0
     facet_area: float = 0.5
     approach: float = 0.25
-    hold: float = 8.0
+    hold: float = 0.0
 
     def __post_init__(self) -> None:
         for f in dataclasses.fields(self):
