@@ -123,7 +123,7 @@ class EpisodeRecorder:
             if t - self._last_frame_t.get(src.name, -1e18) >= src.period - 1e-9:
                 self.record_frame(src.name, t, src.capture())
         if self.stream_to is not None and (
-            t - self._last_flush_t >= self.flush_period
+            t - self._last_flush_t >= self.flush_period - 1e-9  # session time sums 2 ms ticks
             or self.clock() - self._last_flush_wall >= self.flush_wall_period
         ):
             self.flush(t)

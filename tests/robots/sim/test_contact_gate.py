@@ -119,3 +119,28 @@ def test_what_the_gate_cannot_handle_is_refused() -> None:
     m2 = mujoco.MjModel.from_xml_string(TWO_BOXES)  # compiled without an exclusion slot
     with pytest.raises(ConfigError, match="no disarmed exclusion slot"):
         ContactGate(m2, mujoco.MjData(m2), "a", "b")
+
+
+def test_a_copied_cell_gates_its_own_model() -> None:
+    """deepcopy of a running cell (a session branched mid-run): the copy's gate builds its
+    own python-fcl objects, arms the copy's exclusion only, and both step alike."""
+    import copy
+
+    from unsnap.teleop.build import build_session
+    from unsnap.teleop.session_config import SessionConfig
+
+    s = build_session(SessionConfig(timeout=5.0), seed=0)
+    for _ in range(50):
+        s.tick()
+    twin = copy.deepcopy(s.cell)
+    (gate,) = [h for h in s.cell._hooks if isinstance(h, ContactGate)]
+    (twin_gate,) = [h for h in twin._hooks if isinstance(h, ContactGate)]
+    assert twin_gate is not gate and twin_gate.model is twin.model
+    assert np.shares_memory(twin_gate._signatures, twin.model.exclude_signature)
+    assert not np.shares_memory(twin_gate._signatures, s.cell.model.exclude_signature)
+    twin_gate.disarm()
+    assert gate.armed and s.cell.model.exclude_signature[0] != 0
+    twin.step(300)
+    s.cell.step(300)
+    np.testing.assert_array_equal(twin.data.qpos, s.cell.data.qpos)
+    assert twin_gate.armed and twin_gate.clearance == gate.clearance

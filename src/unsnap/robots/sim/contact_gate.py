@@ -126,10 +126,8 @@ class ContactGate:
         self._margin = max(float(model.geom_margin[g]) for g in geoms[0]) + max(
             float(model.geom_margin[g]) for g in geoms[1]
         )
-        self._objects = [
-            [(g, fcl.CollisionObject(_fcl_geometry(model, g), fcl.Transform())) for g in gs]
-            for gs in geoms
-        ]
+        self._geoms = geoms
+        self._objects = self._fcl_objects()
         self._qadr = [int(model.jnt_qposadr[model.body_jntadr[b]]) for b in ids]
         self._dadr = [int(model.jnt_dofadr[model.body_jntadr[b]]) for b in ids]
         self.remeasure_period = float(remeasure_period)
@@ -142,6 +140,12 @@ class ContactGate:
         self._bind()
         self._managers_in_body_frames()
         self._measure()
+
+    def _fcl_objects(self) -> list[list[tuple[int, fcl.CollisionObject]]]:
+        return [
+            [(g, fcl.CollisionObject(_fcl_geometry(self.model, g), fcl.Transform())) for g in gs]
+            for gs in self._geoms
+        ]
 
     # ------------------------------------------------------------ state
 
@@ -254,9 +258,20 @@ class ContactGate:
         self._signatures = self.model.exclude_signature
         self._qpos = self.data.qpos
 
+    # A copy (a session branched mid-run) cannot copy python-fcl's objects: it leaves them
+    # out and builds its own from the copied model; the views are of the copy's buffers.
+    _UNCOPIED = ("_objects", "_local", "_managers", "_signatures", "_qpos")
+
+    def __getstate__(self) -> dict:
+        state = dict(self.__dict__)
+        for k in self._UNCOPIED:
+            state.pop(k, None)
+        return state
+
     def __setstate__(self, state: dict) -> None:
-        # a copy copies views as arrays of their own: view the copy's model and data again
         self.__dict__.update(state)
+        self._objects = self._fcl_objects()
+        self._managers_in_body_frames()
         self._bind()
 
     def _set(self, armed: bool) -> None:
