@@ -54,6 +54,15 @@ def _ids(model: mujoco.MjModel, kind: mujoco.mjtObj, names: list[str]) -> np.nda
     return np.array(out, dtype=int)
 
 
+def _transform(xmat: F64, xpos: F64) -> F64:
+    """(4, 4) from MuJoCo's (9,) row-major rotation and (3,) position (copies)."""
+    T = np.zeros((4, 4))
+    T[:3, :3] = xmat.reshape(3, 3)
+    T[:3, 3] = xpos
+    T[3, 3] = 1.0
+    return T
+
+
 class _SimConnection:
     """connect/disconnect of a simulated device: a flag; calls while disconnected raise."""
 
@@ -465,19 +474,11 @@ class SimCell:
 
     def T_world_body(self, name: str) -> F64:
         i = self._id(mujoco.mjtObj.mjOBJ_BODY, name)
-        T = np.zeros((4, 4))
-        T[:3, :3] = self.data.xmat[i].reshape(3, 3)
-        T[:3, 3] = self.data.xpos[i]
-        T[3, 3] = 1.0
-        return T
+        return _transform(self.data.xmat[i], self.data.xpos[i])
 
     def T_world_site(self, name: str) -> F64:
         i = self._id(mujoco.mjtObj.mjOBJ_SITE, name)
-        T = np.zeros((4, 4))
-        T[:3, :3] = self.data.site_xmat[i].reshape(3, 3)
-        T[:3, 3] = self.data.site_xpos[i]
-        T[3, 3] = 1.0
-        return T
+        return _transform(self.data.site_xmat[i], self.data.site_xpos[i])
 
     def R_world_site(self, name: str) -> F64:
         """(3, 3) orientation of site `name` in the world (a copy)."""

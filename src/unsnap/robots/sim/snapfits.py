@@ -43,6 +43,26 @@ from unsnap.geometry.se3 import quat_to_matrix, transform_inverse
 F64 = NDArray[np.float64]
 
 
+def _mul(R: tuple[float, ...], x: float, y: float, z: float) -> tuple[float, float, float]:
+    """R v for R a row-major 3x3 as 9 python floats."""
+    r00, r01, r02, r10, r11, r12, r20, r21, r22 = R
+    return (
+        r00 * x + r01 * y + r02 * z,
+        r10 * x + r11 * y + r12 * z,
+        r20 * x + r21 * y + r22 * z,
+    )
+
+
+def _mul_t(R: tuple[float, ...], x: float, y: float, z: float) -> tuple[float, float, float]:
+    """R^T v for R a row-major 3x3 as 9 python floats."""
+    r00, r01, r02, r10, r11, r12, r20, r21, r22 = R
+    return (
+        r00 * x + r10 * y + r20 * z,
+        r01 * x + r11 * y + r21 * z,
+        r02 * x + r12 * y + r22 * z,
+    )
+
+
 class HookState(StrEnum):
     ENGAGED = "engaged"
     RELEASED = "released"
@@ -175,15 +195,8 @@ class _Body:
         tx, ty, tz = torque
         if self.free:
             a = self.dadr
-            r00, r01, r02, r10, r11, r12, r20, r21, r22 = R
-            qfrc[a : a + 6] += (
-                sign * fx,
-                sign * fy,
-                sign * fz,
-                sign * (r00 * tx + r10 * ty + r20 * tz),
-                sign * (r01 * tx + r11 * ty + r21 * tz),
-                sign * (r02 * tx + r12 * ty + r22 * tz),
-            )
+            lx, ly, lz = _mul_t(R, tx, ty, tz)
+            qfrc[a : a + 6] += (sign * fx, sign * fy, sign * fz, sign * lx, sign * ly, sign * lz)
             return
         F = sign * np.array(force)
         mujoco.mj_applyFT(model, data, F, sign * np.array(torque), np.array(p), self.id, qfrc)
@@ -404,20 +417,11 @@ class SnapFitForces:
         a20 = c02 * h00 + c12 * h10 + c22 * h20
         a21 = c02 * h01 + c12 * h11 + c22 * h21
         a22 = c02 * h02 + c12 * h12 + c22 * h22
-        dx, dy, dz = phx - pcx, phy - pcy, phz - pcz
-        bx = c00 * dx + c10 * dy + c20 * dz
-        by = c01 * dx + c11 * dy + c21 * dz
-        bz = c02 * dx + c12 * dy + c22 * dz
-        dx, dy, dz = vhx - vcx, vhy - vcy, vhz - vcz
-        vx0 = c00 * dx + c10 * dy + c20 * dz
-        vy0 = c01 * dx + c11 * dy + c21 * dz
-        vz0 = c02 * dx + c12 * dy + c22 * dz
-        ohx = c00 * whx + c10 * why + c20 * whz
-        ohy = c01 * whx + c11 * why + c21 * whz
-        ohz = c02 * whx + c12 * why + c22 * whz
-        ocx = c00 * wcx + c10 * wcy + c20 * wcz
-        ocy = c01 * wcx + c11 * wcy + c21 * wcz
-        ocz = c02 * wcx + c12 * wcy + c22 * wcz
+        Rc = (c00, c01, c02, c10, c11, c12, c20, c21, c22)
+        bx, by, bz = _mul_t(Rc, phx - pcx, phy - pcy, phz - pcz)
+        vx0, vy0, vz0 = _mul_t(Rc, vhx - vcx, vhy - vcy, vhz - vcz)
+        ohx, ohy, ohz = _mul_t(Rc, whx, why, whz)
+        ocx, ocy, ocz = _mul_t(Rc, wcx, wcy, wcz)
 
         k, kf, cs, play = self.stiffness, self.friction_stiffness, self._c_stiff, self.side_play
         state, anchors, f_catch, us_, peak = (
@@ -504,32 +508,16 @@ class SnapFitForces:
             tcx += ty * fz - tz * fy
             tcy += tz * fx - tx * fz
             tcz += tx * fy - ty * fx
-        self._R_world_catch = (c00, c01, c02, c10, c11, c12, c20, c21, c22)
+        self._R_world_catch = Rc
         # to the world: F, the hook's torque (about its origin) and the catch's
-        Fw = (
-            c00 * Fx + c01 * Fy + c02 * Fz,
-            c10 * Fx + c11 * Fy + c12 * Fz,
-            c20 * Fx + c21 * Fy + c22 * Fz,
-        )
-        Th = (
-            c00 * thx + c01 * thy + c02 * thz,
-            c10 * thx + c11 * thy + c12 * thz,
-            c20 * thx + c21 * thy + c22 * thz,
-        )
-        Tc = (
-            c00 * tcx + c01 * tcy + c02 * tcz,
-            c10 * tcx + c11 * tcy + c12 * tcz,
-            c20 * tcx + c21 * tcy + c22 * tcz,
-        )
+        Fw, Th, Tc = _mul(Rc, Fx, Fy, Fz), _mul(Rc, thx, thy, thz), _mul(Rc, tcx, tcy, tcz)
         qfrc = self._qfrc
         d.qfrc_applied[:] -= qfrc
         qfrc[:] = 0.0
         self.hook.push_floats(
             m, d, (h00, h01, h02, h10, h11, h12, h20, h21, h22), (phx, phy, phz), Fw, Th, qfrc, 1.0
         )
-        self.catch.push_floats(
-            m, d, (c00, c01, c02, c10, c11, c12, c20, c21, c22), (pcx, pcy, pcz), Fw, Tc, qfrc, -1.0
-        )
+        self.catch.push_floats(m, d, Rc, (pcx, pcy, pcz), Fw, Tc, qfrc, -1.0)
         d.qfrc_applied[:] += qfrc
 
     # ------------------------------------------------------------ ground truth
