@@ -64,12 +64,8 @@ CONTRACT = {"unsnap.robots", "unsnap.robots.base", "unsnap.robots.cell"}
 
 # (importing module, imported module): why it is still allowed.
 KNOWN: dict[tuple[str, str], str] = {
-    ("unsnap.affordance.grasps", "unsnap.robots.hande_geometry"): "to move: Hand-E geometry",
-    ("unsnap.affordance.grasp_collision", "unsnap.robots.hande_geometry"): "to move",
-    ("unsnap.affordance.grasp_physics", "unsnap.robots.hande_geometry"): "to move",
     ("unsnap.affordance.grasp_physics", "unsnap.robots.sim.hande"): "to move: the shake",
     ("unsnap.affordance.grasp_physics", "unsnap.robots.sim.sim"): "to move: the shake",
-    ("unsnap.assembly.generate", "unsnap.robots.hande_geometry"): "to move",
     ("unsnap.assembly.generate", "unsnap.affordance.snapfit"): "to decide",
     ("unsnap.assembly.generate", "unsnap.teleop.session_config"): "to decide",
     ("unsnap.control.kinematics", "unsnap.robots.sim.hande"): "to move: bare models",

@@ -29,7 +29,7 @@ from unsnap.affordance.grasps import (
     table_obstacle,
 )
 from unsnap.errors import ConfigError, MeshError
-from unsnap.robots.hande_geometry import HANDE
+from unsnap.models.hande import HANDE
 
 CFG = GraspPlannerConfig()
 COS_CONE = math.cos(math.atan(CFG.friction_coefficient))

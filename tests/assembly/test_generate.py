@@ -21,7 +21,7 @@ from unsnap.assembly.generate import (
 from unsnap.assembly.materials import MATERIALS
 from unsnap.cli import _mount_subapps, app
 from unsnap.errors import ConfigError
-from unsnap.robots.hande_geometry import HandEGeometry
+from unsnap.models.hande import HandEGeometry
 from unsnap.teleop.session_config import SessionConfig
 
 SEEDS = range(20)

@@ -12,8 +12,8 @@ import numpy as np
 from unsnap.control.arm_controller import ArmCommand, ArmController, ArmControllerConfig
 from unsnap.control.kinematics import ArmKinematics, T_world_base_from_mount
 from unsnap.geometry.se3 import F64, matrix_to_quat, transform_inverse
+from unsnap.models.hande import HANDE
 from unsnap.robots.ft import ToolLoadCompensation
-from unsnap.robots.hande_geometry import HANDE
 from unsnap.robots.sim.cell import BodySpec, CellConfig, GeomSpec
 from unsnap.robots.sim.sim import SimCell
 

@@ -12,7 +12,7 @@ from unsnap.control.modes import ArmMode
 from unsnap.control.safety import SafetyConfig
 from unsnap.control.wrench_guard import GuardAction, GuardLevel, WrenchGuardConfig
 from unsnap.geometry.se3 import matrix_to_quat
-from unsnap.robots.hande_geometry import HANDE
+from unsnap.models.hande import HANDE
 from unsnap.robots.sim.cell import BodySpec, GeomSpec
 
 DT = 0.001

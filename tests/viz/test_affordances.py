@@ -10,7 +10,7 @@ import pytest
 from tests.viz.helpers import make_candidates, make_directions
 from unsnap.errors import ConfigError
 from unsnap.geometry.se3 import quat_to_matrix
-from unsnap.robots.hande_geometry import HANDE
+from unsnap.models.hande import HANDE
 from unsnap.robots.sim.sim import SimCell
 from unsnap.viz import BodyPoses, DirectionView, GraspCandidates, Viewer, ViewerFrame, style
 from unsnap.viz.affordances import ghost_boxes

@@ -178,7 +178,7 @@ def grasps(
     from unsnap.affordance.grasp_config import GraspPlannerConfig
     from unsnap.affordance.grasp_diversity import pair_ids
     from unsnap.affordance.grasps import GraspPlanner
-    from unsnap.robots.hande_geometry import HANDE
+    from unsnap.models.hande import HANDE
 
     try:
         if out is not None:  # before planning and the shake, so a bad path wastes no work

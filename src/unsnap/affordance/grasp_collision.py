@@ -24,7 +24,7 @@ import trimesh
 from numpy.typing import NDArray
 
 from unsnap.affordance.grasp_rays import RayScene
-from unsnap.robots.hande_geometry import HANDE, HandEGeometry
+from unsnap.models.hande import HANDE, HandEGeometry
 
 F64 = NDArray[np.float64]
 B = NDArray[np.bool_]

@@ -42,7 +42,7 @@ from unsnap.geometry.se3 import (
     quat_mul,
     quat_to_matrix,
 )
-from unsnap.robots.hande_geometry import HANDE, HandEGeometry
+from unsnap.models.hande import HANDE, HandEGeometry
 
 F64 = NDArray[np.float64]
 

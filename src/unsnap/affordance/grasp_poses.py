@@ -1,7 +1,7 @@
 """Gripper poses for contact pairs: the gripper's x axis along the contact axis, its approach
 axis z swept about that axis, the grasp centre (TCP) at the contacts' midpoint.
 
-Gripper frame as in `unsnap.robots.hande_geometry`: origin at the flange, z = approach,
+Gripper frame as in `unsnap.models.hande`: origin at the flange, z = approach,
 x = finger travel, TCP at (0, 0, tcp_offset). Poses are `T_part_gripper` (4, 4).
 """
 

@@ -49,7 +49,7 @@ from unsnap.affordance.grasp_surface import (
     sample_surface,
 )
 from unsnap.errors import MeshError
-from unsnap.robots.hande_geometry import HANDE, HandEGeometry
+from unsnap.models.hande import HANDE, HandEGeometry
 
 F64 = NDArray[np.float64]
 

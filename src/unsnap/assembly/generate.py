@@ -159,7 +159,7 @@ def release_force_budget() -> float:
     """[N] what the pulling gripper can apply to the cover: the smaller of its friction hold
     (two pads, `PAD_FRICTION`, the session's grip force capped at the Hand-E's maximum) and
     the mount's rating (`MonitorConfig.mount_force_limit`), times `BUDGET_SAFETY`."""
-    from unsnap.robots.hande_geometry import HandEGeometry
+    from unsnap.models.hande import HandEGeometry
     from unsnap.teleop.session_config import SessionConfig
 
     cfg = SessionConfig()

@@ -12,7 +12,7 @@ from unsnap.affordance.directions import estimate_directions
 from unsnap.affordance.grasp_assembly import plan_assembly_grasps
 from unsnap.assembly.model import Assembly
 from unsnap.geometry.se3 import transform_inverse
-from unsnap.robots.hande_geometry import HANDE
+from unsnap.models.hande import HANDE
 from unsnap.teleop.session import PartAffordance
 from unsnap.teleop.view import Arrow
 

@@ -26,9 +26,9 @@ from unsnap.control.modes import ArmMode
 from unsnap.control.wrench_guard import GuardAction
 from unsnap.errors import ConfigError, HardwareError
 from unsnap.geometry.se3 import F64, matrix_to_quat, pose_deviation, transform_inverse
+from unsnap.models.hande import HANDE
 from unsnap.robots.base import ArmState
 from unsnap.robots.ft import ToolLoadCompensation
-from unsnap.robots.hande_geometry import HANDE
 from unsnap.robots.sim.sim import SimCell
 from unsnap.teleop.backend import CellBackend, SimBackend
 from unsnap.teleop.grasping import Grasp, backed_off, preshape

@@ -18,7 +18,7 @@ from collections.abc import Callable, Sequence
 import numpy as np
 
 from unsnap.geometry.se3 import matrix_to_quat
-from unsnap.robots.hande_geometry import HANDE, HandEGeometry
+from unsnap.models.hande import HANDE, HandEGeometry
 from unsnap.viz import style
 from unsnap.viz.backend import SceneBackend
 from unsnap.viz.bodies import PoseCache

@@ -5,8 +5,8 @@ import pytest
 
 from tests.robots.sim.helpers import solve_tcp
 from unsnap.geometry.se3 import transform_inverse
+from unsnap.models.hande import HANDE
 from unsnap.robots.ft import ToolLoadCompensation
-from unsnap.robots.hande_geometry import HANDE
 from unsnap.robots.sim.cell import BodySpec, CellConfig, GeomSpec
 from unsnap.robots.sim.sim import SimCell
 

@@ -7,7 +7,7 @@ from typing import Literal
 
 from pydantic import BaseModel, ConfigDict, Field, field_validator, model_validator
 
-from unsnap.robots.hande_geometry import HANDE
+from unsnap.models.hande import HANDE
 
 FRI_SAMPLE_TIMES = (0.001, 0.002, 0.005, 0.01)  # [s] the send periods FRI offers
 DEFAULT_FRI_PORT = 30200

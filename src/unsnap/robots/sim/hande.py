@@ -12,7 +12,7 @@ from __future__ import annotations
 import mujoco
 import numpy as np
 
-from unsnap.robots.hande_geometry import HANDE, HandEGeometry
+from unsnap.models.hande import HANDE, HandEGeometry
 from unsnap.robots.sim.iiwa import collision_bits
 
 FINGER_KP = 20000.0  # [N/m] stiff enough that 130 N saturates at 6.5 mm of squeeze
