@@ -20,9 +20,9 @@ import numpy as np
 from unsnap.control.arm_controller import ArmController
 from unsnap.control.kinematics import ArmKinematics, T_world_base_from_mount
 from unsnap.control.modes import ArmMode
+from unsnap.models.iiwa import home_configuration
 from unsnap.robots.base import ArmState
 from unsnap.robots.sim.cell import CellConfig
-from unsnap.robots.sim.iiwa import home_configuration
 
 sys.path.insert(0, str(Path(__file__).parent))
 from ik_compare import compare

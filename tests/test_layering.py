@@ -69,7 +69,6 @@ KNOWN: dict[tuple[str, str], str] = {
     ("unsnap.assembly.generate", "unsnap.affordance.snapfit"): "to decide",
     ("unsnap.assembly.generate", "unsnap.teleop.session_config"): "to decide",
     ("unsnap.control.kinematics", "unsnap.robots.sim.hande"): "to move: bare models",
-    ("unsnap.control.kinematics", "unsnap.robots.sim.iiwa"): "to move: bare models",
     ("unsnap.teleop.viewer_bridge", "unsnap.viz.controls"): "to move: the bridge",
     ("unsnap.teleop.viewer_bridge", "unsnap.viz.frame"): "to move: the bridge",
 }

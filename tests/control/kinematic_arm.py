@@ -7,9 +7,9 @@ import numpy as np
 
 from unsnap.control.arm_controller import ArmController, ArmControllerConfig
 from unsnap.control.kinematics import ArmKinematics, T_world_base_from_mount
+from unsnap.models.iiwa import home_configuration
 from unsnap.robots.base import ArmState
 from unsnap.robots.sim.cell import CellConfig
-from unsnap.robots.sim.iiwa import home_configuration
 
 DT = 0.001
 

@@ -12,9 +12,9 @@ from unsnap.control.dual_arm_controller import DualArmController
 from unsnap.control.kinematics import ArmKinematics, T_world_base_from_mount
 from unsnap.control.modes import ArmMode
 from unsnap.errors import ConfigError
+from unsnap.models.iiwa import home_configuration
 from unsnap.robots.base import ArmState
 from unsnap.robots.sim.cell import CellConfig
-from unsnap.robots.sim.iiwa import home_configuration
 
 
 def _speeds(poses):

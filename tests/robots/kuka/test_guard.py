@@ -8,8 +8,8 @@ from hypothesis import given, settings
 from hypothesis import strategies as st
 
 from unsnap.errors import ConfigError
+from unsnap.models.iiwa import IIWA14
 from unsnap.robots.kuka.guard import GuardLimits, JointCommandGuard
-from unsnap.robots.sim.iiwa import IIWA14
 
 ARM = IIWA14.limits()
 LIM = GuardLimits.from_arm(ARM, margin=0.035, velocity_scale=0.9, acceleration=6.0)

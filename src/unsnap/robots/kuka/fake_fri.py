@@ -50,7 +50,7 @@ from typing import Any
 import numpy as np
 
 from unsnap.geometry.se3 import F64
-from unsnap.robots.sim.iiwa import IIWA14, home_configuration
+from unsnap.models.iiwa import IIWA14, home_configuration
 
 TorqueFn = Callable[[float, F64], Any]
 

@@ -23,6 +23,7 @@ import numpy as np
 from numpy.typing import ArrayLike
 
 from unsnap.errors import ConfigError, HardwareError, NotConnectedError
+from unsnap.models.iiwa import IIWA14, IiwaParams
 from unsnap.robots.base import ArmLimits, ArmState, JointCommandResult, Robot
 from unsnap.robots.kuka.bindings import (
     FRIBindingsMissingError,
@@ -35,7 +36,6 @@ from unsnap.robots.kuka.cycle import FRICycle
 from unsnap.robots.kuka.exchange import ERR_BINDINGS_MISSING, Exchange, Snapshot
 from unsnap.robots.kuka.guard import GuardLimits
 from unsnap.robots.kuka.session import SessionState
-from unsnap.robots.sim.iiwa import IIWA14, IiwaParams
 
 log = logging.getLogger(__name__)
 

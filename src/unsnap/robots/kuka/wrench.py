@@ -9,7 +9,7 @@ controller already removes the gripper's weight (its load data), add that weight
 result is untared like the simulator's F/T reading (`ArmState.wrench_mount`).
 
 The Jacobian comes from a kinematics-only MuJoCo model of the iiwa 14 built from the same
-published kinematics as the simulator (`robots/sim/iiwa.py`).
+published kinematics as the simulator (`models/iiwa.py`).
 """
 
 from __future__ import annotations
@@ -21,9 +21,9 @@ import numpy as np
 from numpy.typing import ArrayLike
 
 from unsnap.geometry.se3 import F64, make_transform
+from unsnap.models.iiwa import IIWA14, IiwaParams, add_iiwa
 from unsnap.robots.ft import GRAVITY, ToolLoadCompensation
 from unsnap.robots.kuka.config import WrenchEstimateConfig
-from unsnap.robots.sim.iiwa import IIWA14, IiwaParams, add_iiwa
 
 N_JOINTS = 7
 

@@ -14,8 +14,7 @@ import mujoco
 import numpy as np
 
 from unsnap.errors import ConfigError, check_range
-from unsnap.robots.sim.hande import add_ft_sensor, add_gripper_actuators, add_hande
-from unsnap.robots.sim.iiwa import (
+from unsnap.models.iiwa import (
     IIWA14,
     WORLD_BIT,
     IiwaParams,
@@ -24,6 +23,7 @@ from unsnap.robots.sim.iiwa import (
     home_configuration,
     yaw_quat,
 )
+from unsnap.robots.sim.hande import add_ft_sensor, add_gripper_actuators, add_hande
 
 
 @dataclass(frozen=True)

@@ -13,7 +13,7 @@ import mujoco
 import numpy as np
 
 from unsnap.models.hande import HANDE, HandEGeometry
-from unsnap.robots.sim.iiwa import collision_bits
+from unsnap.models.iiwa import collision_bits
 
 FINGER_KP = 20000.0  # [N/m] stiff enough that 130 N saturates at 6.5 mm of squeeze
 PAD_FRICTION = (1.0, 0.01, 0.0001)  # slide, torsional [m], rolling [m]: rubber-like pads

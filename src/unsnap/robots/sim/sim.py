@@ -17,6 +17,7 @@ from numpy.typing import ArrayLike
 from unsnap.errors import ConfigError, NotConnectedError
 from unsnap.geometry.se3 import F64, matrix_to_quat
 from unsnap.models.hande import HANDE
+from unsnap.models.iiwa import JOINT_NAMES
 from unsnap.robots.base import (
     ArmLimits,
     ArmState,
@@ -29,7 +30,6 @@ from unsnap.robots.base import (
 )
 from unsnap.robots.sim.cell import CellConfig, build_model, disarm_exclusions
 from unsnap.robots.sim.hande import FINGER_KP
-from unsnap.robots.sim.iiwa import JOINT_NAMES
 
 StepHook = Callable[["SimCell"], None]
 

@@ -4,8 +4,8 @@ import mujoco
 import numpy as np
 import pytest
 
+from unsnap.models.iiwa import IIWA14
 from unsnap.robots.sim.cell import CellConfig, build_model
-from unsnap.robots.sim.iiwa import IIWA14
 from unsnap.robots.sim.sim import SimCell
 
 
