@@ -68,7 +68,6 @@ KNOWN: dict[tuple[str, str], str] = {
     ("unsnap.affordance.grasp_physics", "unsnap.robots.sim.sim"): "to move: the shake",
     ("unsnap.assembly.generate", "unsnap.affordance.snapfit"): "to decide",
     ("unsnap.assembly.generate", "unsnap.teleop.session_config"): "to decide",
-    ("unsnap.control.kinematics", "unsnap.robots.sim.hande"): "to move: bare models",
     ("unsnap.teleop.viewer_bridge", "unsnap.viz.controls"): "to move: the bridge",
     ("unsnap.teleop.viewer_bridge", "unsnap.viz.frame"): "to move: the bridge",
 }

@@ -2,11 +2,11 @@
 part with the session's grip force, lift it, shake it along and about each axis at the
 teleoperation limits' accelerations, and see whether the part stays put in the gripper.
 
-The rig (MjSpec): the gripper is `robots.sim.hande.add_hande` with its actuators
-(`add_gripper_actuators`; servo damping moved into the joints as the cell does), the very
-model the session drives: per-finger position servos whose force is capped at the grip
-force, closing at the session's speed with the setpoint run past the target
-(`robots.sim.sim.SQUEEZE_MARGIN`), the session's pad friction, priority and softness. It
+The rig (MjSpec): the gripper is `models.hande_spec.add_hande` with the sim's actuators
+(`robots.sim.hande.add_gripper_actuators`; servo damping moved into the joints as the cell
+does), the very model the session drives: per-finger position servos whose force is
+capped at the grip force, closing at the session's speed with the setpoint run past the
+target (`robots.sim.sim.SQUEEZE_MARGIN`), the session's pad friction, priority and softness. It
 hangs from a free body welded to a mocap target, so it has a real velocity and drags the
 part by friction. The part is a free body collided as its convex pieces
 (`grasp_decomposition`: its hull when convex, else CoACD's pieces), so a grasp in a hollow
@@ -147,11 +147,8 @@ class GraspRig:
     ) -> None:
         import mujoco
 
-        from unsnap.robots.sim.hande import (
-            add_gripper_actuators,
-            add_hande,
-            finger_servo_damping_into_joints,
-        )
+        from unsnap.models.hande_spec import add_hande
+        from unsnap.robots.sim.hande import add_gripper_actuators, finger_servo_damping_into_joints
 
         if pieces is None:
             pieces = (

@@ -143,7 +143,7 @@ RELEASE_ORDER_RATIO = 0.8
 """The group that releases first needs at most this share of the other's pull travel."""
 PAD_FRICTION = 0.5
 """Hand-E pad on moulded plastic, a conservative friction coefficient (the simulation's
-pads use 1.0, robots/sim/hande.PAD_FRICTION)."""
+pads use 1.0, models/hande_spec.PAD_FRICTION)."""
 BUDGET_SAFETY = 0.8
 """Share of the hold / mount limit the quasi-static estimate may use (dynamic peaks)."""
 MIN_RELEASE_FORCE = 15.0

@@ -16,9 +16,9 @@ import numpy as np
 from numpy.typing import ArrayLike
 
 from unsnap.geometry.se3 import F64, make_transform, matrix_to_quat
+from unsnap.models.hande_spec import add_hande
 from unsnap.models.iiwa import IIWA14, IiwaParams, add_iiwa, yaw_quat
 from unsnap.robots.base import ArmLimits
-from unsnap.robots.sim.hande import add_hande
 
 
 def T_world_base_from_mount(base_pos: tuple[float, float, float], base_yaw: float) -> F64:

@@ -14,6 +14,7 @@ import mujoco
 import numpy as np
 
 from unsnap.errors import ConfigError, check_range
+from unsnap.models.hande_spec import add_hande
 from unsnap.models.iiwa import (
     IIWA14,
     WORLD_BIT,
@@ -23,7 +24,7 @@ from unsnap.models.iiwa import (
     home_configuration,
     yaw_quat,
 )
-from unsnap.robots.sim.hande import add_ft_sensor, add_gripper_actuators, add_hande
+from unsnap.robots.sim.hande import add_ft_sensor, add_gripper_actuators
 
 
 @dataclass(frozen=True)
