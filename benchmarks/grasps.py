@@ -136,7 +136,7 @@ def main() -> None:
             f"{'met' if wall <= budget else 'NOT met'}"
         )
         if args.physics and gs.n_grasps and len(mesh.faces) <= 20_000:
-            from unsnap.affordance.grasp_physics import hold_fraction
+            from unsnap.robots.sim.grasp_physics import hold_fraction
 
             frac, trials = hold_fraction(mesh, gs, top=args.physics)
             best = gs.top(args.physics)

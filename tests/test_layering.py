@@ -64,8 +64,6 @@ CONTRACT = {"unsnap.robots", "unsnap.robots.base", "unsnap.robots.cell"}
 
 # (importing module, imported module): why it is still allowed.
 KNOWN: dict[tuple[str, str], str] = {
-    ("unsnap.affordance.grasp_physics", "unsnap.robots.sim.hande"): "to move: the shake",
-    ("unsnap.affordance.grasp_physics", "unsnap.robots.sim.sim"): "to move: the shake",
     ("unsnap.assembly.generate", "unsnap.affordance.snapfit"): "to decide",
     ("unsnap.assembly.generate", "unsnap.teleop.session_config"): "to decide",
     ("unsnap.teleop.viewer_bridge", "unsnap.viz.controls"): "to move: the bridge",

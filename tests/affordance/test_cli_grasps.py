@@ -161,7 +161,7 @@ def test_out_is_written_before_the_shake(tmp_path, monkeypatch):
         seen["allow_convex_hull"] = allow_convex_hull
         raise KeyboardInterrupt  # the user gives up during the long shake
 
-    monkeypatch.setattr("unsnap.affordance.grasp_physics.hold_fraction", shake)
+    monkeypatch.setattr("unsnap.robots.sim.grasp_physics.hold_fraction", shake)
     mesh = _two_boxes(tmp_path / "ell.stl")
     args = ["grasps", str(mesh), "--physics", "2", "--convex-hull", "--out", str(out)]
     runner.invoke(app, [*args, "--no-cache", "--top", "0"])

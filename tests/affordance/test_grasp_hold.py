@@ -9,10 +9,10 @@ import pytest
 
 from unsnap.affordance.grasp_config import ScoreWeights
 from unsnap.affordance.grasp_hold import hold_term, roll_arm
-from unsnap.affordance.grasp_physics import hold_fraction
 from unsnap.affordance.grasp_primitives import primitive
 from unsnap.affordance.grasp_shapes import ellipsoid
 from unsnap.affordance.grasps import GraspPlannerConfig, plan_grasps
+from unsnap.robots.sim.grasp_physics import hold_fraction
 
 
 def auc(score, label) -> float:

@@ -252,7 +252,7 @@ def grasps(
         path = gs.save(out)
         console.print(f"  wrote {len(gs)} candidates (both finger orders) to {path}")
     if physics and len(gs):
-        from unsnap.affordance.grasp_physics import hold_fraction
+        from unsnap.robots.sim.grasp_physics import hold_fraction
 
         kw: dict[str, Any] = {}
         if not no_cache:  # the decomposition is cached beside the grasps

@@ -1,6 +1,6 @@
 """A quality term that predicts holding: a logistic model of the physics check's outcome
-(lift and shake, `grasp_physics`) from two features of a contact pair, calibrated on
-generated curved parts.
+(lift and shake, `robots.sim.grasp_physics`) from two features of a contact pair,
+calibrated on generated curved parts.
 
 Why these two: flat parallel pads on a curved part touch where the surface stands out most
 toward each pad, not necessarily on the squeeze axis; the squeeze then makes a couple that

@@ -6,11 +6,11 @@ The rig (MjSpec): the gripper is `models.hande_spec.add_hande` with the sim's ac
 (`robots.sim.hande.add_gripper_actuators`; servo damping moved into the joints as the cell
 does), the very model the session drives: per-finger position servos whose force is
 capped at the grip force, closing at the session's speed with the setpoint run past the
-target (`robots.sim.sim.SQUEEZE_MARGIN`), the session's pad friction, priority and softness. It
-hangs from a free body welded to a mocap target, so it has a real velocity and drags the
+target (`robots.sim.sim.SQUEEZE_MARGIN`), the session's pad friction, priority and softness.
+It hangs from a free body welded to a mocap target, so it has a real velocity and drags the
 part by friction. The part is a free body collided as its convex pieces
-(`grasp_decomposition`: its hull when convex, else CoACD's pieces), so a grasp in a hollow
-is shaken on the shape itself. Gravity is off while the fingers close, so no table is
+(`affordance.grasp_decomposition`: its hull when convex, else CoACD's pieces), so a grasp
+in a hollow is shaken on the shape itself. Gravity is off while the fingers close, so no table is
 needed. The cell's solver settings: 1 ms, implicit, Newton, elliptic cones, impratio 10.
 
 The shake: after a 0.1 m lift, two cycles at `shake_frequency` along world x, y, z, then

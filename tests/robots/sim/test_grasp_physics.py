@@ -11,10 +11,10 @@ import pytest
 import trimesh
 
 from unsnap.affordance.grasp_decomposition import convex_pieces, is_convex_enough
-from unsnap.affordance.grasp_physics import GraspRig, PhysicsCheckConfig, hold_fraction
 from unsnap.affordance.grasp_primitives import primitive, rounded_box
 from unsnap.affordance.grasps import plan_grasps
 from unsnap.geometry.se3 import make_transform
+from unsnap.robots.sim.grasp_physics import GraspRig, PhysicsCheckConfig, hold_fraction
 
 
 def wedge(half_base: float = 0.02, height: float = 0.0168, length: float = 0.04) -> trimesh.Trimesh:
