@@ -8,8 +8,8 @@ import numpy as np
 import pytest
 import trimesh
 
-from unsnap.affordance.directions import body_meshes
 from unsnap.assembly.builtin import load_builtin
+from unsnap.assembly.obstruction import body_meshes
 from unsnap.errors import MeshError
 from unsnap.robots.sim.boxes import box_decomposition
 

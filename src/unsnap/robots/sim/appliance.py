@@ -41,7 +41,7 @@ def _quat4(q: Any) -> tuple[float, float, float, float]:
 
 
 def appliance_bodies(assembly: Assembly) -> tuple[BodySpec, ...]:
-    from unsnap.affordance.directions import body_meshes
+    from unsnap.assembly.obstruction import body_meshes
 
     meshes = body_meshes(assembly)
     bodies = []
