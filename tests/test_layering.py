@@ -10,10 +10,11 @@ belongs to one layer:
 - models: the published robot models (iiwa 14 kinematics and limits, the Hand-E's
   geometry, their bare MjSpec builders) that control's kinematics and the simulated cell
   share;
-- contract: `unsnap.robots`, `unsnap.robots.base` (Robot/Gripper and their records) and
-  `unsnap.robots.cell` (`ArmMount`, `CellBackend`): the narrow interface the session and
-  the controllers talk to; it imports nothing but common and geometry, so the math may use
-  its value types (`ArmState`, `ArmLimits`) without reaching the simulator or hardware;
+- contract: `unsnap.robots` and `unsnap.robots.base` (Robot/Gripper and their records):
+  it imports nothing but common and geometry, so the math may use its value types
+  (`ArmState`, `ArmLimits`) without reaching the simulator or hardware;
+- cell: `unsnap.robots.cell`, the cell contract (`ArmMount`, `CellBackend`) that the session
+  talks to: above models (an arm's default home pose is the iiwa's), below the backends;
 - robots: everything else under `unsnap.robots` (sim/, kuka/, robotiq/, the cell file);
 - teleop, viz, experiments;
 - cli: `unsnap.cli` and every `cli.py` / `*_cli.py` module of a package (the `unsnap ...`
@@ -23,8 +24,9 @@ belongs to one layer:
   grasp shake (`unsnap grasps --physics`).
 
 `ALLOWED` says which other layers each layer may import; the order it encodes is
-common <- geometry <- contract <- models <- assembly <- affordance, control <- robots <-
-teleop <- viz, experiments <- cli, with perception beside the math. `KNOWN` lists the
+common <- geometry <- contract <- models <- assembly <- affordance, control; models <- cell;
+math, perception, cell <- robots <- teleop <- viz, experiments <- cli (perception beside
+the math). `KNOWN` lists the
 imports that break it today, each with its reason (`KNOWN_CIRCLES` the circles); an entry
 that no longer matches fails too, so the lists only shrink.
 
@@ -44,12 +46,13 @@ SRC = Path(__file__).resolve().parents[1] / "src"
 PKG = SRC / "unsnap"
 
 MATH = {"geometry", "assembly", "affordance", "control"}
-BELOW_ROBOTS = MATH | {"perception", "models", "contract"}
+BELOW_ROBOTS = MATH | {"perception", "models", "contract", "cell"}
 ALLOWED: dict[str, set[str]] = {
     "common": set(),
     "geometry": set(),
     "contract": {"geometry"},
     "models": {"geometry", "contract"},
+    "cell": {"geometry", "contract", "models"},
     "perception": {"geometry"},
     "assembly": {"geometry", "models"},
     "affordance": {"geometry", "assembly", "models", "contract"},
@@ -60,7 +63,7 @@ ALLOWED: dict[str, set[str]] = {
     "experiments": BELOW_ROBOTS | {"robots", "teleop"},
     "cli": set(),  # may import anything: see the module docstring
 }
-CONTRACT = {"unsnap.robots", "unsnap.robots.base", "unsnap.robots.cell"}
+CONTRACT = {"unsnap.robots", "unsnap.robots.base"}
 
 # (importing module, imported module): why it is still allowed.
 KNOWN: dict[tuple[str, str], str] = {
@@ -157,6 +160,8 @@ def layer(module: str) -> str:
         return "cli"
     if module in CONTRACT:
         return "contract"
+    if module == "unsnap.robots.cell":
+        return "cell"
     return parts[1]
 
 

@@ -19,7 +19,7 @@ import pytest
 
 from unsnap.errors import ConfigError, HardwareError
 from unsnap.experiments.methods import PROPOSED
-from unsnap.robots.sim.cell import ArmMount
+from unsnap.robots.cell import ArmMount
 from unsnap.teleop.backend import HardwareBackend, SimBackend
 from unsnap.teleop.build import build_session
 from unsnap.teleop.phases import Failure, Phase

@@ -23,7 +23,7 @@ from unsnap.robots.base import ArmLimits
 
 def T_world_base_from_mount(base_pos: tuple[float, float, float], base_yaw: float) -> F64:
     """(4, 4) base pose of an arm standing at `base_pos` [m] turned `base_yaw` [rad] about z
-    (the `ArmMount` fields of the simulated cell)."""
+    (the fields of `robots.cell.ArmMount`)."""
     c, s = math.cos(base_yaw), math.sin(base_yaw)
     return make_transform(np.array([[c, -s, 0.0], [s, c, 0.0], [0.0, 0.0, 1.0]]), base_pos)
 

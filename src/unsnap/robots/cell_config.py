@@ -241,7 +241,7 @@ def build_gripper(cell: CellFile, name: str) -> Any:
 
 def sim_mounts(cell: CellFile) -> tuple[Any, ...]:
     """`ArmMount`s for the simulated cell at the cell file's base poses (upright bases)."""
-    from unsnap.robots.sim.cell import ArmMount
+    from unsnap.robots.cell import ArmMount
 
     out = []
     for n, a in cell.arms.items():

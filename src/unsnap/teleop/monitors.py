@@ -12,8 +12,8 @@ from unsnap.control.arm_controller import ArmCommand
 from unsnap.control.fast_so3 import rotvec_between
 from unsnap.control.kinematics import ArmKinematics
 from unsnap.robots.base import GripperState
+from unsnap.robots.cell import CellBackend
 from unsnap.robots.ft import ToolLoadCompensation
-from unsnap.teleop.backend import CellBackend
 from unsnap.teleop.grasping import Grasp
 from unsnap.teleop.phases import Failure, Phase
 from unsnap.teleop.session_config import SessionConfig

@@ -28,9 +28,10 @@ from unsnap.errors import ConfigError, HardwareError
 from unsnap.geometry.se3 import F64, matrix_to_quat, pose_deviation, transform_inverse
 from unsnap.models.hande import HANDE
 from unsnap.robots.base import ArmState
+from unsnap.robots.cell import CellBackend
 from unsnap.robots.ft import ToolLoadCompensation
 from unsnap.robots.sim.sim import SimCell
-from unsnap.teleop.backend import CellBackend, SimBackend
+from unsnap.teleop.backend import SimBackend
 from unsnap.teleop.grasping import Grasp, backed_off, preshape
 from unsnap.teleop.mapping import Clutch
 from unsnap.teleop.monitors import HookTruth, Monitors

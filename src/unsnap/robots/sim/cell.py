@@ -7,7 +7,6 @@ y < 0 facing +y. Everything here is geometry and parameters; stepping is in `sim
 
 from __future__ import annotations
 
-import math
 from dataclasses import dataclass, field
 
 import mujoco
@@ -21,24 +20,10 @@ from unsnap.models.iiwa import (
     IiwaParams,
     add_iiwa,
     add_servos,
-    home_configuration,
     yaw_quat,
 )
+from unsnap.robots.cell import ArmMount
 from unsnap.robots.sim.hande import add_ft_sensor, add_gripper_actuators
-
-
-@dataclass(frozen=True)
-class ArmMount:
-    """Where an arm stands: base position on the table [m], yaw about z [rad], home pose."""
-
-    name: str
-    base_pos: tuple[float, float, float]
-    base_yaw: float = math.pi / 2
-    q_home: tuple[float, ...] = tuple(home_configuration())
-
-    @property
-    def prefix(self) -> str:
-        return f"{self.name}/"
 
 
 @dataclass(frozen=True)
