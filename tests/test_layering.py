@@ -75,7 +75,6 @@ KNOWN: dict[tuple[str, str], str] = {
 # Circles (their modules) still allowed, with the reason.
 KNOWN_CIRCLES: dict[frozenset[str], str] = {
     frozenset({"unsnap.assembly.condenser", "unsnap.assembly.generators"}): "to break",
-    frozenset({"unsnap.robots.sim.appliance", "unsnap.robots.sim.cell"}): "to break",
 }
 
 
@@ -252,7 +251,12 @@ def test_no_import_circles() -> None:
         if frozenset(comp) in KNOWN_CIRCLES:
             continue
         members = set(comp)
-        lines = [f"    {imp.where()}" for m in comp for d, imp in graph[m].items() if d in members]
+        lines = [
+            f"    {imp.where()}  (-> {d})"
+            for m in comp
+            for d, imp in graph[m].items()
+            if d in members
+        ]
         msgs.append(f"circle among {comp}:\n" + "\n".join(lines))
     assert not msgs, "import circles:\n" + "\n".join(msgs)
     assert not stale, f"KNOWN_CIRCLES entries that are no circle any more (delete them): {stale}"

@@ -14,8 +14,9 @@ from unsnap.control.kinematics import ArmKinematics, T_world_base_from_mount
 from unsnap.geometry.se3 import F64, matrix_to_quat, transform_inverse
 from unsnap.models.hande import HANDE
 from unsnap.robots.ft import ToolLoadCompensation
-from unsnap.robots.sim.cell import BodySpec, CellConfig, GeomSpec
+from unsnap.robots.sim.cell import CellConfig
 from unsnap.robots.sim.sim import SimCell
+from unsnap.robots.sim.specs import BodySpec, GeomSpec
 
 TargetFn = Callable[[float], F64 | None]
 

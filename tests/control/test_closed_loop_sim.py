@@ -13,7 +13,7 @@ from unsnap.control.safety import SafetyConfig
 from unsnap.control.wrench_guard import GuardAction, GuardLevel, WrenchGuardConfig
 from unsnap.geometry.se3 import matrix_to_quat
 from unsnap.models.hande import HANDE
-from unsnap.robots.sim.cell import BodySpec, GeomSpec
+from unsnap.robots.sim.specs import BodySpec, GeomSpec
 
 DT = 0.001
 SPEED = 0.2  # [m/s]

@@ -10,7 +10,7 @@ import pytest
 
 from unsnap.assembly.builtin import load_builtin
 from unsnap.robots.sim.appliance import WALL_PRIORITY, appliance_for
-from unsnap.robots.sim.cell import GeomSpec
+from unsnap.robots.sim.specs import GeomSpec
 
 PP_MODULUS = 1.3e9  # [Pa] the cover's hooks (and so the cover) are PP
 COVER_MASS = 1.5  # [kg]

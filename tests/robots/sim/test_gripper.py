@@ -7,8 +7,9 @@ from tests.robots.sim.helpers import solve_tcp
 from unsnap.geometry.se3 import transform_inverse
 from unsnap.models.hande import HANDE
 from unsnap.robots.ft import ToolLoadCompensation
-from unsnap.robots.sim.cell import BodySpec, CellConfig, GeomSpec
+from unsnap.robots.sim.cell import CellConfig
 from unsnap.robots.sim.sim import SimCell
+from unsnap.robots.sim.specs import BodySpec, GeomSpec
 
 BOX_MASS = 1.0  # [kg]
 BOX_POS = np.array([-0.55, -0.30, 0.02])

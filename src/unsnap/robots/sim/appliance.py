@@ -27,7 +27,7 @@ import numpy as np
 from unsnap.assembly.model import Assembly
 from unsnap.geometry.se3 import matrix_to_quat, transform_inverse
 from unsnap.robots.sim.boxes import box_decomposition
-from unsnap.robots.sim.cell import BodySpec, GeomSpec, WeldSpec
+from unsnap.robots.sim.specs import BodySpec, GeomSpec, WeldSpec
 
 PART_COLOURS = ((0.82, 0.83, 0.80, 1.0), (0.93, 0.93, 0.90, 0.55), (0.6, 0.7, 0.8, 1.0))
 PART_FRICTION = (0.5, 0.005, 0.0001)

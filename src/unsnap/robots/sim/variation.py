@@ -19,8 +19,8 @@ import numpy as np
 from unsnap.assembly.model import Assembly
 from unsnap.errors import ConfigError, check_range
 from unsnap.geometry.se3 import pose_to_transform, transform_to_pose
-from unsnap.robots.sim.cell import BodySpec
 from unsnap.robots.sim.sim import SimCell
+from unsnap.robots.sim.specs import BodySpec
 
 
 @dataclass(frozen=True)
