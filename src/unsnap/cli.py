@@ -107,17 +107,28 @@ def demo(
     linger: float = typer.Option(
         5.0, min=0.0, help="Keep the viewer up this long after the end, in seconds."
     ),
+    assembly: Path | None = typer.Option(
+        None,
+        "--assembly",
+        help="Assembly YAML to take apart (default: the built-in condenser unit); its target "
+        "part is pulled off the part its hooks catch on.",
+    ),
 ) -> None:
-    """Simulate one teleoperated disassembly of the built-in condenser unit's cover.
+    """Simulate one teleoperated disassembly: by default the built-in condenser unit's
+    cover, or the target part of any assembly file (--assembly).
 
     A seeded simulated operator drives the cell through fixation, grasp, pull and release;
-    the viewer (unless --headless) shows it live in the browser.
+    the viewer (unless --headless) shows it live in the browser. An assembly that does not
+    fit the cell (no grasp within the stroke, out of reach, too heavy or too tight for the
+    mount) is refused before the session starts, naming the part and the reason.
 
     Example: unsnap demo --headless --seed 3
+    Example: unsnap demo --headless --assembly examples/assemblies/junction_box.yaml
     Example: unsnap demo --headless --record runs/demo0 --camera-rate 10
     """
     import time
 
+    from unsnap.assembly.builtin import load_assembly_or_builtin
     from unsnap.errors import ConfigError, UnsnapError, check_output_file
     from unsnap.experiments.methods import resolve_methods
     from unsnap.teleop.build import build_session
@@ -130,33 +141,34 @@ def demo(
                 "--camera-rate records into an episode: give --record too", field="--camera-rate"
             )
         (spec,) = resolve_methods([method])
-        cfg = spec.session_config(timeout=timeout)
+        asm = load_assembly_or_builtin(assembly)
         session = build_session(
-            cfg,
+            spec.session_config(timeout=timeout),
             seed=seed,
+            assembly=asm,
             record=record if record is not None else False,
             camera_rate=camera_rate,
         )
+        cfg = session.config
     except UnsnapError as e:
         print_error(console, e)
         raise typer.Exit(2) from None
     viewer = None
     if not headless:
-        from unsnap.assembly.builtin import load_builtin
         from unsnap.teleop.viewer_bridge import SessionViewer
         from unsnap.viz.sources import hooks_from_assembly
         from unsnap.viz.viewer import Viewer
 
-        asm = load_builtin()
         viewer = Viewer(
             session.cell.model, hooks=hooks_from_assembly(asm), translucent=(asm.target,), port=port
         )
         console.print(f"viewer: [bold]{viewer.url}[/]")
         SessionViewer(session, viewer).attach()
     console.print(
-        f"[bold]unsnap demo[/]: method {cfg.method}, seed {seed}; "
-        f"{len(session.affordances[cfg.fixation_part].quality)} fixation and "
-        f"{len(session.affordances[cfg.target_part].quality)} cover grasp candidates in reach"
+        f"[bold]unsnap demo[/]: {asm.name}, method {cfg.method}, seed {seed}; "
+        f"{len(session.affordances[cfg.fixation_part].quality)} {cfg.fixation_part} and "
+        f"{len(session.affordances[cfg.target_part].quality)} {cfg.target_part} grasp "
+        "candidates in reach"
     )
     if session.recorder is not None and session.recorder.parts_dir is not None:
 
@@ -193,8 +205,16 @@ def demo(
         m.add_row(f"peak mount force, {arm} [N]", f"{f:.1f}")
     if math.isfinite(result.peak_hook_force):
         m.add_row("peak snap-fit force [N]", f"{result.peak_hook_force:.1f}")
+    if math.isfinite(result.peak_release_force):
+        predicted = session.affordances[cfg.target_part].peak_force
+        m.add_row(
+            "release force: measured / predicted [N]",
+            f"{result.peak_release_force:.1f} / {predicted:.1f}",
+        )
     if result.deviation.size:
-        m.add_row("housing pose deviation, max [m + rad]", f"{result.deviation.max():.4f}")
+        m.add_row(
+            f"{cfg.fixation_part} pose deviation, max [m + rad]", f"{result.deviation.max():.4f}"
+        )
     console.print(m)
     if viewer is not None:
         time.sleep(linger)

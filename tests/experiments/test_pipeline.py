@@ -79,10 +79,12 @@ def test_one_trial_writes_every_output(tmp_path):
 
 
 def test_a_mount_overload_is_classified_and_counted():
-    monitors = MonitorConfig(mount_force_limit=1.0)  # any motion of the gripper exceeds it
+    # any motion of the gripper exceeds 0.05 N m (a force limit below the predicted pull
+    # is refused before the session: teleop.fit)
+    monitors = MonitorConfig(mount_torque_limit=0.05)
     rec = run_trial(TrialSpec(BASELINE, 0, timeout=3.0, fiducial=None, monitors=monitors))
     assert not rec.success and rec.failure == "mount_overload", rec.failure_note
-    assert rec.peak_mount_force_disassembly_N > 1.0 and rec.mount_force_limit_N == 1.0
+    assert rec.mount_torque_limit_Nm == 0.05 and "N m at the mount" in rec.failure_note
     assert math.isnan(rec.peak_mount_force_fixation_N)  # single arm: no fixing arm
     (s,) = summarise([rec], [BASELINE])
     assert s["failures"]["mount_overload"] == 1 and s["successes"] == 0

@@ -207,10 +207,15 @@ def _end(s: Session) -> _Ended:
     return _Ended(s, r, _joint_motion_after(s))
 
 
+TORQUE_LIMIT = 0.2  # [N m]
+
+
 @pytest.fixture(scope="module")
 def mount_overload() -> _Ended:
-    # 10 N: far below the 150 N rating, below what the grippers' own motion puts on a mount.
-    cfg = SessionConfig(timeout=10.0, monitors=MonitorConfig(mount_force_limit=10.0))
+    # 0.2 N m: far below the 25 N m rating, below what the grippers' own motion and grasps
+    # put on a mount. (A force limit below the affordance's predicted pull is refused
+    # before the session starts: teleop.fit.)
+    cfg = SessionConfig(timeout=10.0, monitors=MonitorConfig(mount_torque_limit=TORQUE_LIMIT))
     return _end(build_session(cfg, seed=SEED))
 
 
@@ -240,8 +245,9 @@ def test_a_very_low_mount_limit_ends_in_mount_overload(mount_overload):
     assert last.dst is Phase.FAILED
     arm = last.note.split(":")[0]
     assert arm in mount_overload.session.arm_names
-    assert r.peak_mount_force[arm] > 10.0
+    assert r.peak_mount_torque[arm] > TORQUE_LIMIT
     assert max(r.peak_mount_force.values()) < MonitorConfig().mount_force_limit
+    assert max(r.peak_mount_torque.values()) < MonitorConfig().mount_torque_limit
 
 
 def test_the_robot_holds_still_after_a_mount_overload(mount_overload):

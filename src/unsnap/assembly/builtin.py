@@ -26,6 +26,12 @@ def load_builtin() -> Assembly:
     return load_assembly(builtin_path())
 
 
+def load_assembly_or_builtin(path: str | Path | None) -> Assembly:
+    """The assembly file at `path`, or the built-in condenser unit for None (what every
+    command's `--assembly` option means)."""
+    return load_builtin() if path is None else load_assembly(path)
+
+
 def export_assembly(assembly: Assembly, folder: str | Path, *, mesh_format: str = "stl") -> Path:
     """Write `assembly` as a YAML file that references mesh files (one per part, in
     `folder`), for tools that want files: returns the YAML's path.

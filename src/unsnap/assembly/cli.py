@@ -11,6 +11,17 @@ from rich.console import Console
 from unsnap.console import print_error
 from unsnap.errors import UnsnapError, check_output_file
 
+AssemblyFile = Annotated[
+    Path | None,
+    typer.Option(
+        "--assembly",
+        help="Assembly YAML to take apart (default: the built-in condenser unit); its target "
+        "part is pulled off the part its hooks catch on.",
+    ),
+]
+"""The `--assembly FILE` option of the commands that run a session (demo, teleop,
+controller, experiment); `builtin.load_assembly_or_builtin` reads it."""
+
 app = typer.Typer(
     help="Assembly files: generate random but valid snap-fit assemblies.",
     no_args_is_help=True,

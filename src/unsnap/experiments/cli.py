@@ -22,8 +22,9 @@ from rich.progress import (
 )
 from rich.table import Table
 
+from unsnap.assembly.cli import AssemblyFile
 from unsnap.console import print_error
-from unsnap.errors import UnsnapError, check_output_dir
+from unsnap.errors import ConfigError, UnsnapError, check_output_dir
 
 if TYPE_CHECKING:
     from unsnap.experiments.trial import TrialRecord
@@ -74,6 +75,16 @@ def experiment(
             "unsnap.experiments.perturb); the drawn values go into results.json.",
         ),
     ] = False,
+    assembly: AssemblyFile = None,
+    assemblies: Annotated[
+        str | None,
+        typer.Option(
+            "--assemblies",
+            help="Run on many assemblies: a folder of .yaml files or a glob (quote it); "
+            "adds assemblies.md/.csv/.json (per assembly: success, forces, the release "
+            "force measured against the affordance's prediction).",
+        ),
+    ] = None,
 ) -> None:
     """Run the paper's evaluation in simulation: every method for N trials with the
     simulated operator (the same seeds for every method), in parallel worker processes.
@@ -83,7 +94,11 @@ def experiment(
     Example: unsnap experiment --methods baseline,comparison,proposed --trials 10 --workers 2 --out runs/experiment
 
     Robustness sweep: unsnap experiment --methods proposed --trials 20 --perturb --out runs/perturbed
+
+    Many assemblies: unsnap experiment --methods proposed --trials 1 --assemblies 'runs/gen/*.yaml' --out runs/gen-exp
     """
+    from unsnap.assembly.loader import load_assembly
+    from unsnap.experiments.assemblies import resolve_assemblies
     from unsnap.experiments.fiducial import FiducialConfig
     from unsnap.experiments.methods import resolve_methods
     from unsnap.experiments.pipeline import run_and_write
@@ -92,6 +107,14 @@ def experiment(
     err = Console(stderr=True)
     console = Console()
     try:
+        if assembly is not None and assemblies is not None:
+            raise ConfigError("give --assembly or --assemblies, not both", field="--assemblies")
+        files: tuple[str | None, ...] = (None,)
+        if assemblies is not None:
+            files = tuple(resolve_assemblies(assemblies))
+        elif assembly is not None:
+            load_assembly(assembly)  # a bad file fails here, not in every trial
+            files = (str(assembly),)
         specs = resolve_methods(methods, ablation=ablation)
         fid = replace(FiducialConfig(), period=fiducial_period) if fiducial else None
         config = ExperimentConfig(
@@ -102,6 +125,7 @@ def experiment(
             timeout=timeout,
             fiducial=fid,
             perturb=perturb,
+            assemblies=files,
         )
         check_output_dir(out, field="--out")  # before the trials, not after them
     except UnsnapError as e:
@@ -119,11 +143,14 @@ def experiment(
             f"--timeout {timeout:g}",
             f"--fiducial-period {fiducial_period:g}" if fiducial else "--no-fiducial",
             *(["--perturb"] if perturb else []),
+            *([f"--assembly {shlex.quote(str(assembly))}"] if assembly is not None else []),
+            *([f"--assemblies {shlex.quote(assemblies)}"] if assemblies is not None else []),
         ]
     )
-    n = len(specs) * trials
+    n = len(specs) * trials * len(files)
+    on = "" if files == (None,) else f" x {len(files)} assembly file(s)"
     console.print(
-        f"[bold]unsnap experiment[/]: {len(specs)} method(s) x {trials} trial(s) = {n}, "
+        f"[bold]unsnap experiment[/]: {len(specs)} method(s) x {trials} trial(s){on} = {n}, "
         f"{workers} worker(s) -> {out}"
     )
     t0 = time.perf_counter()
@@ -140,8 +167,9 @@ def experiment(
         def on_result(rec: TrialRecord) -> None:
             outcome = "[green]success[/]" if rec.success else f"[red]{rec.failure}[/]"
             t = rec.disassembly_time_s
+            where = "" if rec.assembly_file is None else f"{rec.assembly} "
             progress.console.print(
-                f"  {rec.method} seed {rec.seed}: {outcome}"
+                f"  {where}{rec.method} seed {rec.seed}: {outcome}"
                 + (f", released at {t:.2f} s" if math.isfinite(t) else "")
                 + f" ({rec.wall_time_s:.1f} s wall)"
             )
@@ -179,7 +207,40 @@ def experiment(
             f"{dv['mean'] * 1e3:.1f} ± {dv['sd'] * 1e3:.1f}" if dv["n"] else "-",
         )
     console.print(table)
+    if result.assemblies:
+        _print_assemblies(console, result.assemblies)
     console.print("wrote " + ", ".join(p.name for p in result.paths) + f" in {out}")
+
+
+def _print_assemblies(console: Console, rows: list[dict]) -> None:
+    from unsnap.experiments.assemblies import RELEASE_TOLERANCE, overall
+
+    table = Table(title="per assembly (release force: measured in the simulation / predicted)")
+    for col in ("assembly", "method", "success", "failures", "pulling arm [N]", "release [N]"):
+        table.add_column(col)
+    for r in rows:
+        meas, pred = r["peak_release_force_N"], r["predicted_release_force_N"]
+        table.add_row(
+            r["assembly"],
+            r["method"],
+            f"{r['successes']}/{r['trials']}",
+            ", ".join(f"{k} {v}" for k, v in r["failures"].items()) or "-",
+            f"{r['peak_mount_force_disassembly_N']:.0f}"
+            if math.isfinite(r["peak_mount_force_disassembly_N"])
+            else "-",
+            (
+                f"{meas:.1f} / {pred:.1f} ({r['release_ratio']:.2f})"
+                if math.isfinite(r["release_ratio"])
+                else "-"
+            ),
+        )
+    console.print(table)
+    for m, o in overall(rows).items():
+        console.print(
+            f"{m}: {o['successes']}/{o['trials']} trials succeeded on {o['assemblies']} "
+            f"assemblies; release force within {RELEASE_TOLERANCE:.0%} of the prediction on "
+            f"{o['release_agrees']}/{o['assemblies']}"
+        )
 
 
 def main() -> None:

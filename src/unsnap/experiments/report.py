@@ -118,6 +118,7 @@ def _config_dict(config: ExperimentConfig) -> dict[str, Any]:
         "scaled_duration_s": SCALED_DURATION,
         "perturb": config.perturb,
         "perturbation_ranges": asdict(PerturbationRanges()) if config.perturb else None,
+        "assemblies": list(config.assemblies),
     }
 
 

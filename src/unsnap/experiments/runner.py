@@ -20,7 +20,9 @@ class ExperimentConfig:
     same list for every method, so methods meet the same operator behaviour); workers:
     processes (1 runs in this process); timeout [s] per session; fiducial: the marker
     measurement (None: off); monitors: failure thresholds (None: the session's defaults);
-    perturb: each trial's physics drawn from its seed (`experiments.perturb`)."""
+    perturb: each trial's physics drawn from its seed (`experiments.perturb`);
+    assemblies: the assembly files to run every method and seed on, in report order (None
+    in it: the built-in condenser unit)."""
 
     methods: tuple[MethodSpec, ...]
     trials: int = 10
@@ -30,10 +32,15 @@ class ExperimentConfig:
     fiducial: FiducialConfig | None = field(default_factory=FiducialConfig)
     monitors: MonitorConfig | None = None
     perturb: bool = False
+    assemblies: tuple[str | None, ...] = (None,)
 
     def __post_init__(self) -> None:
         if not self.methods:
             raise ConfigError("no methods to run", field="methods")
+        if not self.assemblies:
+            raise ConfigError("no assemblies to run", field="assemblies")
+        if len(set(self.assemblies)) != len(self.assemblies):
+            raise ConfigError("an assembly is listed twice", field="assemblies")
         if len(set(self.methods)) != len(self.methods):
             raise ConfigError("a method is listed twice", field="methods")
         for name in ("trials", "workers"):
@@ -50,7 +57,7 @@ class ExperimentConfig:
 
     def specs(self) -> list[TrialSpec]:
         """Every trial, seed-major (each seed's methods together, so a partial run is
-        balanced across methods)."""
+        balanced across methods), assembly by assembly."""
         return [
             TrialSpec(
                 m,
@@ -59,7 +66,9 @@ class ExperimentConfig:
                 fiducial=self.fiducial,
                 monitors=self.monitors,
                 perturb=self.perturb,
+                assembly=a,
             )
+            for a in self.assemblies
             for s in self.seeds
             for m in self.methods
         ]
@@ -103,7 +112,8 @@ def _indexed(item: tuple[int, TrialSpec]) -> tuple[int, TrialRecord]:
 def run_experiment(
     config: ExperimentConfig, *, on_result: Callable[[TrialRecord], None] | None = None
 ) -> list[TrialRecord]:
-    """Every trial of `config`, ordered by method (config order) then seed."""
+    """Every trial of `config`, ordered by assembly and method (config order), then seed."""
     records = run_trials(config.specs(), workers=config.workers, on_result=on_result)
     order = {m.name: i for i, m in enumerate(config.methods)}
-    return sorted(records, key=lambda r: (order[r.method], r.seed))
+    where = {a: i for i, a in enumerate(config.assemblies)}
+    return sorted(records, key=lambda r: (where[r.assembly_file], order[r.method], r.seed))

@@ -11,11 +11,16 @@ from __future__ import annotations
 import math
 import time
 import traceback
-from dataclasses import asdict, dataclass, field
+from dataclasses import asdict, dataclass, field, replace
+from functools import lru_cache
+from pathlib import Path
 from typing import Any, ClassVar
 
 import numpy as np
 
+from unsnap.assembly.builtin import BUILTIN_NAME, load_assembly_or_builtin
+from unsnap.assembly.model import Assembly
+from unsnap.errors import ConfigError
 from unsnap.experiments.fiducial import FiducialConfig, FiducialRig, observation_arrays
 from unsnap.experiments.methods import MethodSpec
 from unsnap.experiments.metrics import deviation_series, scale_to_duration
@@ -31,7 +36,9 @@ class TrialSpec:
     """What to run: `method` with operator and sensor seed `seed`; timeout [s] of the
     session; fiducial: the marker measurement (None: off); monitors: failure thresholds
     (None: the session's defaults, the same for every method); perturb: the cell's physics
-    drawn from the seed (`experiments.perturb`), else nominal."""
+    drawn from the seed (`experiments.perturb`), else nominal; assembly: the file whose
+    target part is taken off (None: the built-in unit); the fiducial marker then sits on
+    the part the fixation arm holds."""
 
     method: MethodSpec
     seed: int
@@ -39,6 +46,7 @@ class TrialSpec:
     fiducial: FiducialConfig | None = field(default_factory=FiducialConfig)
     monitors: MonitorConfig | None = None
     perturb: bool = False
+    assembly: str | None = None  # an assembly file; None: the built-in condenser unit
 
 
 @dataclass
@@ -87,6 +95,13 @@ class TrialRecord:
     transitions: list[dict[str, Any]] = field(default_factory=list)
     notes: list[str] = field(default_factory=list)
     perturbation: dict[str, Any] | None = None  # the drawn PhysicsVariation; None: nominal
+    assembly: str = BUILTIN_NAME  # the assembly's name
+    assembly_file: str | None = None  # None: the built-in unit
+    # the release force: the pull against the hooks and the part's weight along the
+    # affordance's direction, measured in the simulation (peak) and predicted by the
+    # affordance's quasi-static pull (`teleop.build`, `affordance.directions`)
+    peak_release_force_N: float = math.nan
+    predicted_release_force_N: float = math.nan
 
     SERIES: ClassVar[tuple[str, ...]] = (
         "deviation_scaled",
@@ -123,18 +138,36 @@ def run_trial(spec: TrialSpec) -> TrialRecord:
     return rec
 
 
+@lru_cache(maxsize=8)
+def _assembly(path: str | None) -> Assembly:
+    """One load per file and worker process (its meshes, collision boxes and affordances
+    are then reused by every trial on it)."""
+    return load_assembly_or_builtin(path)
+
+
 def _run(spec: TrialSpec) -> TrialRecord:
     from unsnap.teleop.build import build_session
 
+    asm = _assembly(spec.assembly)
     cfg = spec.method.session_config(timeout=spec.timeout, monitors=spec.monitors)
     variation = None
     if spec.perturb:
-        from unsnap.assembly.builtin import load_builtin
         from unsnap.experiments.perturb import draw_variation
 
-        variation = draw_variation(spec.seed, list(load_builtin().parts))
-    session = build_session(cfg, seed=spec.seed, variation=variation)
-    rig = FiducialRig(session.cell, spec.fiducial) if spec.fiducial is not None else None
+        variation = draw_variation(spec.seed, list(asm.parts))
+    session = build_session(cfg, seed=spec.seed, variation=variation, assembly=asm)
+    cfg = session.config
+    rig, rig_note = None, None
+    if spec.fiducial is not None:
+        fid = spec.fiducial
+        if spec.assembly is not None:
+            fid = replace(fid, body=cfg.fixation_part)
+        try:
+            rig = FiducialRig(session.cell, fid)
+        except ConfigError as e:
+            if spec.assembly is None:
+                raise
+            rig_note = f"no fiducial marker on {cfg.fixation_part}: {e}"
     observations = []
     try:
         if rig is not None:
@@ -200,8 +233,12 @@ def _run(spec: TrialSpec) -> TrialRecord:
         deviation_mean=float(np.mean(scaled)) if scaled.size else math.nan,
         deviation_scaled=[float(v) for v in scaled],
         transitions=result.summary()["transitions"],
-        notes=list(result.notes),
+        notes=list(result.notes) + ([rig_note] if rig_note else []),
         perturbation=None if variation is None else variation.as_dict(),
+        assembly=asm.name,
+        assembly_file=spec.assembly,
+        peak_release_force_N=float(result.peak_release_force),
+        predicted_release_force_N=float(session.affordances[cfg.target_part].peak_force),
     )
     if observations:
         _marker_metrics(rec, observations, duration)
@@ -244,6 +281,7 @@ def _marker_metrics(rec: TrialRecord, observations: list[Any], duration: float) 
 def _error_record(spec: TrialSpec, e: BaseException) -> TrialRecord:
     m = spec.method
     nan = math.nan
+    name = BUILTIN_NAME if spec.assembly is None else Path(spec.assembly).stem
     return TrialRecord(
         method=m.name,
         seed=spec.seed,
@@ -269,4 +307,6 @@ def _error_record(spec: TrialSpec, e: BaseException) -> TrialRecord:
         deviation_final=nan,
         deviation_mean=nan,
         deviation_scaled=[],
+        assembly=name,
+        assembly_file=spec.assembly,
     )

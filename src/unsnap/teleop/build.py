@@ -3,6 +3,7 @@ snap-fits, the affordance computed from the assembly's geometry, a seeded operat
 
 from __future__ import annotations
 
+import math
 from dataclasses import replace
 from functools import lru_cache
 from pathlib import Path
@@ -14,6 +15,8 @@ from unsnap.affordance.directions import resolve_lateral_modes
 from unsnap.assembly.builtin import load_builtin
 from unsnap.assembly.model import Assembly
 from unsnap.errors import ConfigError
+from unsnap.models.hande import HANDE
+from unsnap.models.hande_spec import PAD_FRICTION
 from unsnap.robots.sim.appliance import appliance_for, attach_snapfits
 from unsnap.robots.sim.cell import CellConfig
 from unsnap.robots.sim.contact_gate import gate_contacts
@@ -26,6 +29,7 @@ from unsnap.robots.sim.variation import (
 )
 from unsnap.teleop.affordances import part_affordances
 from unsnap.teleop.backend import SimBackend
+from unsnap.teleop.fit import check_fit, for_assembly
 from unsnap.teleop.operator import OperatorConfig, SimulatedOperator
 from unsnap.teleop.recorder import EpisodeRecorder
 from unsnap.teleop.session import HookTruth, PartAffordance, Session
@@ -110,6 +114,45 @@ class CellCameraFrames:
             self._camera.stop()
 
 
+class HookTruthReader:
+    """The snap-fits' ground truth as the monitors read it every control tick: each hook's
+    state and force, straight from the force laws, and the release force: what the pull
+    must supply along the affordance's pull `direction` (3,) (the first arrow, in the world
+    at the assembled pose) against the hooks' pull-back on the `target` part and its
+    `weight` (3,) [N], the quantity the affordance predicts (`directions.quasi_static_pull`).
+    Without a direction the release force is nan. An object, not a closure, so a deep copy
+    of a session (branched mid-run) reads its own copy's laws."""
+
+    def __init__(
+        self, laws: list[Any], *, target: str, direction: np.ndarray | None, weight: np.ndarray
+    ) -> None:
+        self.laws = laws
+        self.names = [[m.name for m in law.mates] for law in laws]
+        d = np.zeros(3) if direction is None else np.asarray(direction, dtype=float)
+        self.known = direction is not None
+        self.lift = float(-(np.asarray(weight, dtype=float) @ d))
+        # per law: the weights of its total force in -d (+ hooks on the target, - catches)
+        self.weights = []
+        for law in laws:
+            m = law.mates[0]
+            side = 1.0 if m.hook_part == target else -1.0 if m.catch_part == target else 0.0
+            self.weights.append(tuple(float(-side * x) for x in d))
+
+    def __call__(self) -> HookTruth:
+        states: dict[str, str] = {}
+        forces: dict[str, float] = {}
+        release = self.lift
+        for law, mates, (wx, wy, wz) in zip(self.laws, self.names, self.weights, strict=True):
+            f, st = law.force_per_hook, law.state_values
+            for i, name in enumerate(mates):
+                states[name] = st[i]
+                forces[name] = f[i]
+            if (wx or wy or wz) and any(f):
+                fx, fy, fz = law.total_force_world
+                release += wx * fx + wy * fy + wz * fz
+        return HookTruth(states, forces, release if self.known else math.nan)
+
+
 @lru_cache(maxsize=4)
 def _affordances(assembly: Assembly) -> dict[str, PartAffordance]:
     return part_affordances(assembly)
@@ -148,7 +191,16 @@ def build_session(
     if camera_rate > 0 and record is False:
         raise ConfigError("a camera rate needs a recording (record=...)", field="camera_rate")
     asm = assembly or load_builtin()
-    cfg = config or SessionConfig(fixation_part=_fixation_part(asm), target_part=asm.target)
+    cfg = for_assembly(config or SessionConfig(), asm)
+    affordances = dict(_affordances(asm))
+    check_fit(
+        asm,
+        affordances,
+        cfg,
+        gripper_mass=HANDE.total_mass,
+        stroke=HANDE.stroke,
+        pad_friction=PAD_FRICTION[0],
+    )
     bodies, welds = appliance_for(asm)
     cell_cfg = CellConfig(bodies=bodies, welds=welds, seed=seed)
     physics_asm = asm
@@ -172,18 +224,16 @@ def build_session(
     if contact_gate:
         gate_contacts(cell, sorted({(m.catch_part, m.hook_part) for m in physics_asm.mates}))
 
-    names = [[m.name for m in law.mates] for law in laws]
-
-    def hook_truth() -> HookTruth:
-        # Read the laws' state directly: the monitors ask every control tick.
-        states: dict[str, str] = {}
-        forces: dict[str, float] = {}
-        for law, mates in zip(laws, names, strict=True):
-            f, st = law.force_per_hook, law.state_values
-            for i, name in enumerate(mates):
-                states[name] = st[i]
-                forces[name] = f[i]
-        return HookTruth(states, forces)
+    arrows = affordances[cfg.target_part].arrows
+    direction = (
+        asm.parts[cfg.target_part].T_world_part[:3, :3] @ arrows[0].direction if arrows else None
+    )
+    hook_truth = HookTruthReader(
+        laws,
+        target=cfg.target_part,
+        direction=direction,
+        weight=physics_asm.parts[cfg.target_part].mass * cell.model.opt.gravity,
+    )
 
     op = operator if operator is not None else SimulatedOperator(operator_config, seed=seed)
     recorder = None
@@ -206,14 +256,9 @@ def build_session(
     return Session(
         SimBackend(cell, cfg.control_period, ground_truth=ground_truth),
         op,  # type: ignore[arg-type]
-        dict(_affordances(asm)),
+        affordances,
         cfg,
         hook_truth=hook_truth if laws and ground_truth else None,
         recorder=recorder,
         seed=seed,
     )
-
-
-def _fixation_part(asm: Assembly) -> str:
-    others = [p for p in asm.parts if p != asm.target]
-    return others[0]

@@ -24,6 +24,7 @@ from unsnap.assembly.builtin import load_builtin
 from unsnap.assembly.model import Assembly
 from unsnap.errors import ConfigError, HardwareError, UnsnapError
 from unsnap.geometry.se3 import F64
+from unsnap.models.hande import HANDE
 from unsnap.robots.base import Gripper, Robot
 from unsnap.robots.cell_config import (
     CellFile,
@@ -38,6 +39,7 @@ from unsnap.robots.kuka.session import SessionState
 from unsnap.robots.robotiq.hande import HandE
 from unsnap.teleop.backend import HardwareBackend
 from unsnap.teleop.build import _affordances
+from unsnap.teleop.fit import check_fit, for_assembly
 from unsnap.teleop.recorder import EpisodeRecorder
 from unsnap.teleop.session import OperatorSource, Session
 from unsnap.teleop.session_config import SessionConfig
@@ -234,8 +236,10 @@ def build_hardware_session(
     stand at `assembly`'s (default: the built-in appliance's) assembled poses."""
     asm = assembly or load_builtin()
     period = hardware.control_period(config.control_period)
-    cfg = replace(config, control_period=period)
+    cfg = replace(for_assembly(config, asm), control_period=period)
     affordances = dict(_affordances(asm))  # before connecting: nothing waits on it
+    # the pads' friction on hardware is not known here: the grip is not checked
+    check_fit(asm, affordances, cfg, gripper_mass=HANDE.total_mass, stroke=HANDE.stroke)
     part_poses: dict[str, F64] = {n: p.T_world_part for n, p in asm.parts.items()}
     hardware.connect()
     backend = HardwareBackend(

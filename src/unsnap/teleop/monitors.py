@@ -25,10 +25,13 @@ SLIP_WIDTH = 0.002
 
 @dataclass(frozen=True)
 class HookTruth:
-    """Ground truth of the snap-fits from the simulator (names -> state, force [N])."""
+    """Ground truth of the snap-fits from the simulator (names -> state, force [N]);
+    total: the hooks' force holding the part being taken off back against the pull, the
+    sum of their forces along minus the pull direction [N] (nan where not given)."""
 
     states: dict[str, str]
     forces: dict[str, float]
+    total: float = math.nan
 
 
 @dataclass(frozen=True)
@@ -50,7 +53,8 @@ class Monitors:
 
     peak_force [N] / peak_torque [N m]: largest mount load per arm; peak_by_phase:
     (arm, phase value) -> largest mount force [N]; peak_hook: largest single snap-fit
-    force [N].
+    force [N]; peak_release: largest total snap-fit force on the part taken off [N] (the
+    release force the simulation measured; nan without hook truth).
     """
 
     def __init__(
@@ -72,6 +76,7 @@ class Monitors:
         self.peak_by_phase: dict[tuple[str, str], float] = {}
         self.peak_torque = dict.fromkeys(self.arm_names, 0.0)
         self.peak_hook = 0.0 if with_hooks else math.nan
+        self.peak_release = math.nan
 
     def check(
         self,
@@ -127,6 +132,10 @@ class Monitors:
             h = hook_truth()
             if h.forces:
                 self.peak_hook = max(self.peak_hook, max(h.forces.values()))
+            if not math.isnan(h.total):
+                self.peak_release = (
+                    h.total if math.isnan(self.peak_release) else max(self.peak_release, h.total)
+                )
             damaged = [k for k, s in h.states.items() if s == "damaged"]
             if damaged:
                 return Verdict(Failure.SNAPFIT_DAMAGED, ", ".join(damaged))

@@ -28,6 +28,8 @@ class SessionResult:
     deviation: F64  # (k,) ||p - p0|| + 2 acos|q.q0| of the fixation part [m + rad]
     wall_time: float  # [s]
     peak_force_by_phase: dict[str, float] = field(default_factory=dict)  # "arm/phase" -> [N]
+    # [N] largest total snap-fit force on the part taken off (nan without hook truth)
+    peak_release_force: float = float("nan")
     episode: Path | None = None
     notes: list[str] = field(default_factory=list)
 
@@ -43,6 +45,7 @@ class SessionResult:
             "peak_mount_force_N": self.peak_mount_force,
             "peak_mount_torque_Nm": self.peak_mount_torque,
             "peak_hook_force_N": self.peak_hook_force,
+            "peak_release_force_N": self.peak_release_force,
             "peak_force_by_phase_N": self.peak_force_by_phase,
             "max_deviation": float(self.deviation.max()) if self.deviation.size else 0.0,
             "final_deviation": float(self.deviation[-1]) if self.deviation.size else 0.0,

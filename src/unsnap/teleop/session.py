@@ -701,6 +701,7 @@ class Session:
             wall_time=wall_time,
             peak_force_by_phase={f"{a}/{p}": v for (a, p), v in self.peak_by_phase.items()},
             notes=list(self.notes),
+            peak_release_force=self.monitors.peak_release,
         )
 
     def record_meta(self) -> dict[str, Any]:

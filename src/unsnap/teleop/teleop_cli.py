@@ -234,6 +234,12 @@ def teleop(
         "example in src/unsnap/robots/cell_config.py). Required for --robot iiwa "
         "--gripper hande, not used with sim.",
     ),
+    assembly: Path | None = typer.Option(
+        None,
+        "--assembly",
+        help="Assembly YAML to take apart (default: the built-in condenser unit). On "
+        "hardware its parts are taken to stand at their assembled poses.",
+    ),
 ) -> None:
     """Teleoperate the cell with your hand in front of an RGB-D camera.
 
@@ -258,9 +264,11 @@ def teleop(
     Example (hardware): unsnap teleop --camera realsense --robot iiwa --gripper hande
     --cell cell.yaml --headless
     """
+    from unsnap.assembly.builtin import load_assembly_or_builtin
     from unsnap.experiments.methods import resolve_methods
     from unsnap.teleop.build import build_session
     from unsnap.teleop.camera_operator import CameraOperator
+    from unsnap.teleop.fit import for_assembly
 
     def fail(message: str) -> typer.Exit:
         typer.echo(f"error: {message}", err=True)
@@ -286,11 +294,16 @@ def teleop(
             hw = _hardware_cell(robot, gripper, cell, headless)
         except UnsnapError as e:
             raise fail(str(e)) from None
-    try:
+    try:  # the assembly before the camera: a file that does not fit fails fast
+        asm = load_assembly_or_builtin(assembly)
+        cfg = for_assembly(spec.session_config(timeout=timeout), asm)
         cam = open_teleop_camera(camera)
         operator = CameraOperator(cam, calibration=calibration)
-        cfg = spec.session_config(timeout=timeout)
-        session = None if hw is not None else build_session(cfg, seed=seed, operator=operator)
+        session = (
+            None
+            if hw is not None
+            else build_session(cfg, seed=seed, operator=operator, assembly=asm)
+        )
     except UnsnapError as e:
         raise fail(str(e)) from None
 
@@ -312,16 +325,14 @@ def teleop(
             from unsnap.teleop.hardware import build_hardware_session
 
             try:  # connects every device or none, waits for the FRI sessions to command
-                session = build_hardware_session(hw, cfg, operator, seed=seed)
+                session = build_hardware_session(hw, cfg, operator, seed=seed, assembly=asm)
             except UnsnapError as e:
                 raise fail(f"--cell {cell}: {e}") from None
         assert session is not None
         if not headless:
-            from unsnap.assembly.builtin import load_builtin
             from unsnap.viz.sources import hooks_from_assembly
             from unsnap.viz.viewer import Viewer
 
-            asm = load_builtin()
             viewer = Viewer(
                 session.cell.model,
                 hooks=hooks_from_assembly(asm),
@@ -333,7 +344,7 @@ def teleop(
             bridge.attach()
         where = "the simulated cell" if hw is None else f"the hardware cell {cell}"
         typer.echo(
-            f"unsnap teleop: method {cfg.method} on {where}, camera {camera}, "
+            f"unsnap teleop: {asm.name}, method {cfg.method} on {where}, camera {camera}, "
             f"T_world_cam from {calibration or 'the default pose'}; show your hand"
         )
         result = run_realtime(session, operator)

@@ -19,6 +19,7 @@ import typer
 from rich.console import Console
 from rich.table import Table
 
+from unsnap.assembly.cli import AssemblyFile
 from unsnap.console import print_error
 from unsnap.errors import ConfigError, UnsnapError, check_output_file
 
@@ -219,6 +220,7 @@ def controller(
             "there can move the arms.",
         ),
     ] = False,
+    assembly: AssemblyFile = None,
 ) -> None:
     """Run the robot side: the simulated cell and the session, driven by the hand commands of
     a remote `unsnap operator`. The robot holds whenever the hand stream is stale or lost and
@@ -231,6 +233,7 @@ def controller(
 
     Example: unsnap controller --credentials cell/controller.json --record runs/ep0 --json runs/ep0.report.json
     """
+    from unsnap.assembly.builtin import load_assembly_or_builtin
     from unsnap.teleop.transport.bus import ZenohBus
     from unsnap.teleop.transport.config import FreshnessConfig
     from unsnap.teleop.transport.errors import PeerUnreachableError
@@ -248,6 +251,7 @@ def controller(
         if json_out is not None:
             check_output_file(json_out, field="--json")
         _check_authenticated(link, insecure)
+        asm = load_assembly_or_builtin(assembly)
     except ConfigError as e:
         raise _fail(err, e, EXIT_USAGE) from None
     try:
@@ -262,7 +266,9 @@ def controller(
             view_rate=view_rate,
             wait_first=wait_operator,
         )
-        session = _build_session(remote, seed=seed, timeout=timeout, record=record is not None)
+        session = _build_session(
+            remote, seed=seed, timeout=timeout, record=record is not None, assembly=asm
+        )
         remote.feed.state_period = 1.0 / state_rate
         remote.feed.attach(session.cell)
         session.on_tick = _LinkWatch(remote, lost_timeout, err)
@@ -292,12 +298,14 @@ def controller(
         raise typer.Exit(code=EXIT_FAILED)
 
 
-def _build_session(remote: Any, *, seed: int, timeout: float, record: bool) -> Any:
+def _build_session(
+    remote: Any, *, seed: int, timeout: float, record: bool, assembly: Any = None
+) -> Any:
     from dataclasses import replace
 
     from unsnap.teleop.build import build_session
 
-    session = build_session(seed=seed, operator=remote, record=record)
+    session = build_session(seed=seed, operator=remote, record=record, assembly=assembly)
     session.config = replace(session.config, timeout=timeout)
     return session
 
