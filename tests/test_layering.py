@@ -69,8 +69,6 @@ CONTRACT = {"unsnap.robots", "unsnap.robots.base"}
 KNOWN: dict[tuple[str, str], str] = {
     ("unsnap.assembly.generate", "unsnap.affordance.snapfit"): "to decide",
     ("unsnap.assembly.generate", "unsnap.teleop.session_config"): "to decide",
-    ("unsnap.teleop.viewer_bridge", "unsnap.viz.controls"): "to move: the bridge",
-    ("unsnap.teleop.viewer_bridge", "unsnap.viz.frame"): "to move: the bridge",
 }
 # Circles (their modules) still allowed, with the reason.
 KNOWN_CIRCLES: dict[frozenset[str], str] = {

@@ -155,7 +155,7 @@ def demo(
         raise typer.Exit(2) from None
     viewer = None
     if not headless:
-        from unsnap.teleop.viewer_bridge import SessionViewer
+        from unsnap.viz.session_viewer import SessionViewer
         from unsnap.viz.sources import hooks_from_assembly
         from unsnap.viz.viewer import Viewer
 

@@ -76,7 +76,7 @@ def test_a_running_session_in_the_browser_advances_and_its_estop_stops_it(
     sync_api = pytest.importorskip("playwright.sync_api")
     from unsnap.assembly.builtin import load_builtin
     from unsnap.teleop.build import build_session
-    from unsnap.teleop.viewer_bridge import SessionViewer
+    from unsnap.viz.session_viewer import SessionViewer
     from unsnap.viz.sources import hooks_from_assembly
     from unsnap.viz.viewer import Viewer
 

@@ -102,8 +102,8 @@ def run_realtime(
 def camera_session_viewer(session: Session, viewer: Any, operator: CameraOperator) -> Any:
     """A `SessionViewer` whose frames also carry the camera image with the landmarks and
     the hand's 3D keypoints."""
-    from unsnap.teleop.viewer_bridge import SessionViewer
     from unsnap.viz.frame import CameraView, HandView
+    from unsnap.viz.session_viewer import SessionViewer
 
     class CameraSessionViewer(SessionViewer):
         _seq = -1
