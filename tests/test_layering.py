@@ -67,8 +67,11 @@ CONTRACT = {"unsnap.robots", "unsnap.robots.base"}
 
 # (importing module, imported module): why it is still allowed.
 KNOWN: dict[tuple[str, str], str] = {
-    ("unsnap.assembly.generate", "unsnap.affordance.snapfit"): "to decide",
-    ("unsnap.assembly.generate", "unsnap.teleop.session_config"): "to decide",
+    # The assembly generator keeps a draw only if its hooks release within the session's
+    # grip and mount budget: a tool above the session, filed under assembly/. Moving it
+    # (to experiments/, say) waits for the work on generated assemblies now in progress.
+    ("unsnap.assembly.generate", "unsnap.affordance.snapfit"): "checks draws with the mechanics",
+    ("unsnap.assembly.generate", "unsnap.teleop.session_config"): "reads the session's budget",
 }
 # Circles (their modules) still allowed, with the reason.
 KNOWN_CIRCLES: dict[frozenset[str], str] = {
@@ -113,8 +116,9 @@ def _is_type_checking(test: ast.expr) -> bool:
     )
 
 
-def _imports_of(module: str, path: Path) -> list[Import]:
-    tree = ast.parse(path.read_text(encoding="utf-8"), filename=str(path))
+def _imports_of(module: str, path: Path, source: str | None = None) -> list[Import]:
+    source = path.read_text(encoding="utf-8") if source is None else source
+    tree = ast.parse(source, filename=str(path))
     package = module if path.name == "__init__.py" else module.rpartition(".")[0]
     found: list[Import] = []
 
@@ -137,7 +141,7 @@ def _imports_of(module: str, path: Path) -> list[Import]:
             for n in names:
                 target = _deepest_module(n)
                 if target is not None and n.split(".")[0] == "unsnap":
-                    text = ast.get_source_segment(path.read_text(encoding="utf-8"), child)
+                    text = ast.get_source_segment(source, child) or ""
                     found.append(
                         Import(path, child.lineno, module, target, " ".join(text.split()), tc)
                     )
@@ -167,9 +171,30 @@ def test_every_module_has_a_layer() -> None:
     assert not unknown, f"modules outside every layer (add their package to ALLOWED): {unknown}"
 
 
-def test_the_parser_sees_lazy_imports() -> None:
-    lazy = [i for i in IMPORTS if i.source == "unsnap.cli" and i.line > 50]
-    assert lazy, "no function-level import found in unsnap/cli.py: the walk misses them"
+def test_the_parser_sees_every_kind_of_import() -> None:
+    source = """
+from typing import TYPE_CHECKING
+import unsnap.errors
+from unsnap.models import iiwa
+from . import hande
+if TYPE_CHECKING:
+    from unsnap.robots.base import ArmState
+def f():
+    class C:
+        def g(self):
+            from unsnap.robots.sim.sim import SimCell, NOT_A_MODULE
+"""
+    path = PKG / "models" / "example.py"
+    found = {
+        (i.target, i.type_checking) for i in _imports_of("unsnap.models.example", path, source)
+    }
+    assert found == {
+        ("unsnap.errors", False),
+        ("unsnap.models.iiwa", False),
+        ("unsnap.models.hande", False),
+        ("unsnap.robots.base", True),
+        ("unsnap.robots.sim.sim", False),
+    }
 
 
 def test_what_may_import_what() -> None:
