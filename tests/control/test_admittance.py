@@ -287,3 +287,52 @@ def test_float_paths_equal_the_numpy_formulas_bit_for_bit():
         x, v = c[:, 0] * x + c[:, 1] * v + c[:, 4] * fs, c[:, 2] * x + c[:, 3] * v + c[:, 5] * fs
         np.testing.assert_array_equal(f.step(w), x)
         np.testing.assert_array_equal(f.v, v)
+
+
+def test_a_task_frame_with_isotropic_gains_gives_the_world_filters_correction():
+    cfg = default_admittance()
+    world, task = AdmittanceFilter(cfg, DT), AdmittanceFilter(cfg, DT)
+    task.set_frame(rotvec_to_matrix(np.array([0.3, -0.7, 0.2])))
+    rng = np.random.default_rng(3)
+    for _ in range(200):
+        w = rng.normal(size=6) * (30, 30, 30, 2, 2, 2)
+        np.testing.assert_allclose(task.step(w), world.step(w), atol=1e-12)
+    np.testing.assert_allclose(task.v, world.v, atol=1e-10)
+
+
+def test_task_frame_gains_act_along_the_frames_axes():
+    """Soft along u, stiff across: a steady force along u moves the correction F/K_u along
+    u; across, F/K_n."""
+    cfg = default_admittance()
+    f = AdmittanceFilter(cfg, DT)
+    u = np.array([0.0, -1.0, 1.0]) / math.sqrt(2.0)
+    R = np.column_stack([u, [1.0, 0.0, 0.0], np.cross(u, [1.0, 0.0, 0.0])])
+    f.set_frame(R)
+    f.set_gains(
+        (40.0, 40.0, 40.0, 1.0, 1.0, 1.0),
+        (1500.0,) * 3 + (14.0,) * 3,
+        (1000.0, 4000.0, 4000.0, 50.0, 50.0, 50.0),
+    )
+    F = 20.0
+    for _ in range(20000):
+        x = f.step(np.concatenate([F * u + F * R[:, 1], np.zeros(3)]), shaped=True)
+    np.testing.assert_allclose(x[:3] @ u, F / 1000.0, rtol=1e-4)
+    np.testing.assert_allclose(x[:3] @ R[:, 1], F / 4000.0, rtol=1e-4)
+
+
+def test_new_gains_keep_the_state_and_step_like_a_fresh_filter():
+    cfg = default_admittance()
+    f = AdmittanceFilter(cfg, DT)
+    for _ in range(100):
+        f.step(np.array([30.0, 0, 0, 0, 0, 0]))
+    x, v = f.x, f.v
+    f.set_gains((20.0, 10.0), (900.0, 10.0), (3000.0, 40.0))
+    np.testing.assert_array_equal(f.x, x)
+    np.testing.assert_array_equal(f.v, v)
+    Ad, Bd = discretise(20.0, 900.0, 3000.0, DT, Discretisation.EXACT)
+    want = Ad @ np.array([x[0], v[0]]) + Bd * 29.0  # deadband 1 N
+    np.testing.assert_allclose(f.step(np.array([30.0, 0, 0, 0, 0, 0]))[0], want[0], rtol=1e-12)
+    with pytest.raises(ConfigError, match=r"mass\[y\]"):
+        f.set_gains((20.0, -1.0, 20.0, 1.0, 1.0, 1.0), 900.0, 3000.0)
+    with pytest.raises(ConfigError, match="frame"):
+        f.set_frame(np.eye(3) * 2.0)

@@ -231,3 +231,32 @@ def test_config_from_a_yaml_section_names_the_file_and_the_field():
             ConfigError, match=rf"^cell.yaml: {field}|^cell.yaml: controller: {field}"
         ):
             ArmControllerConfig.from_dict(bad, source="cell.yaml")
+
+
+def test_tune_pull_runs_the_admittance_in_the_release_frame_with_tuned_gains():
+    from unsnap.control.impedance_tuner import TunerConfig
+
+    u = np.array([0.0, -1.0, 1.0]) / np.sqrt(2.0)
+    arm = KinematicArm(ArmControllerConfig(tuner=TunerConfig()))
+    arm.ctl.tune_pull(direction=u, release_force=62.2, mount_rating=150.0)
+    arm.ctl.set_mode(ArmMode.HYBRID)
+    p0, outs, f = arm.T_home[:3, 3].copy(), [], np.zeros(6)
+    for i in range(800):  # the hand pulls at 40 mm/s into a 20 kN/m wall
+        T = arm.T_home.copy()
+        T[:3, 3] += u * 0.04 * i * DT
+        outs.append(arm.tick(T, f))
+        f = np.concatenate(
+            [-2.0e4 * max((outs[-1].T_world_cmd[:3, 3] - p0) @ u, 0.0) * u, np.zeros(3)]
+        )
+    tu = outs[-1].tuning
+    assert tu is not None and tu.budget == pytest.approx(90.0)
+    np.testing.assert_allclose(tu.frame[:, 0], u)
+    # the gains left the defaults: softer along than across, heavier and better damped
+    assert tu.gains.stiffness[0] < tu.gains.stiffness[1]
+    assert tu.gains.damping[0] > ArmControllerConfig().admittance.damping[0]
+    assert tu.estimated and tu.stiffness_estimate[0] == pytest.approx(2.0e4, rel=0.15)
+    # the arm yields along -u, the way the wall pushes it
+    assert outs[-1].correction[:3] @ u < -1e-3
+    # without a tuner the command is refused with the field named
+    with pytest.raises(ConfigError, match="tuner"):
+        KinematicArm().ctl.tune_pull(direction=u, release_force=60.0, mount_rating=150.0)

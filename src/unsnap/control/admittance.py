@@ -206,36 +206,77 @@ class AdmittanceFilter:
     """The discretised filter for one arm. `step(wrench)` advances one `dt` and returns x.
 
     The state (x, v) are (6,) arrays: the correction [m, rad] and its rate [m/s, rad/s].
+    The gains may change between steps (`set_gains`, the impedance tuner's), and the
+    translational axes may run in a task frame (`set_frame`): K, D, M per axis of that frame.
     """
 
     def __init__(self, config: AdmittanceConfig, dt: float):
         self.config = config
         self.dt = check_range(dt, field="dt", low=0.0, low_inclusive=False, high=1.0, unit="s")
-        coeffs = np.empty((6, 6))
-        for i in range(6):
-            Ad, Bd = discretise(
-                float(config.mass[i]),
-                float(config.damping[i]),
-                float(config.stiffness[i]),
-                self.dt,
-                config.discretisation,
-            )
-            coeffs[i] = (Ad[0, 0], Ad[0, 1], Ad[1, 0], Ad[1, 1], Bd[0], Bd[1])
+        self.gains = (config.mass.copy(), config.damping.copy(), config.stiffness.copy())
         # Per-axis (a11, a12, a21, a22, b1, b2) as python floats: six 2x2 updates in plain
         # arithmetic cost less than a dozen numpy calls on 6-vectors.
-        self._coeffs = [tuple(row) for row in coeffs.tolist()]
+        self._coeffs = [self._axis(i, *(float(g[i]) for g in self.gains)) for i in range(6)]
         self._x = [0.0] * 6
         self._v = [0.0] * 6
+        # R_world_task of the translational axes (None: the world axes, the state is world)
+        self._R: F64 | None = None
+
+    def _axis(self, i: int, m: float, d: float, k: float) -> tuple[float, ...]:
+        Ad, Bd = discretise(m, d, k, self.dt, self.config.discretisation)
+        return tuple(float(c) for c in (Ad[0, 0], Ad[0, 1], Ad[1, 0], Ad[1, 1], Bd[0], Bd[1]))
+
+    def set_gains(self, mass: ArrayLike, damping: ArrayLike, stiffness: ArrayLike) -> None:
+        """New per-axis gains (6,) (in the task frame when one is set), same ranges as
+        `AdmittanceConfig`; the state (x, v) is kept. Only changed axes are rediscretised."""
+        M = _six(mass, field="mass", low=0.0, strict=True)
+        D = _six(damping, field="damping", low=0.0, strict=True)
+        K = _six(stiffness, field="stiffness", low=0.0, strict=False)
+        m0, d0, k0 = self.gains
+        for i in range(6):
+            if M[i] != m0[i] or D[i] != d0[i] or K[i] != k0[i]:
+                self._coeffs[i] = self._axis(i, float(M[i]), float(D[i]), float(K[i]))
+        self.gains = (M, D, K)
+
+    def set_frame(self, R_world_task: ArrayLike | None) -> None:
+        """Run the translational axes in the frame whose columns are R_world_task (3, 3)
+        (a rotation; None: the world axes). The state is carried over into the new frame."""
+        x, v = self.x, self.v
+        if R_world_task is None:
+            self._R = None
+        else:
+            R = np.asarray(R_world_task, dtype=float)
+            if R.shape != (3, 3) or not np.allclose(R.T @ R, np.eye(3), atol=1e-9):
+                raise ConfigError(f"needs a (3, 3) rotation, got {R!r}", field="frame")
+            self._R = R.copy()
+            x[:3], v[:3] = R.T @ x[:3], R.T @ v[:3]
+        self._x, self._v = x.tolist(), v.tolist()
+
+    @property
+    def frame(self) -> F64 | None:
+        """R_world_task (3, 3) of the translational axes, or None (world axes)."""
+        return None if self._R is None else self._R.copy()
+
+    @property
+    def state_task(self) -> tuple[F64, F64]:
+        """(x, v) (6,) each in the filter's own axes (the task frame when one is set)."""
+        return np.array(self._x), np.array(self._v)
 
     @property
     def x(self) -> F64:
-        """(6,) the correction [m, rad]."""
-        return np.array(self._x)
+        """(6,) the correction [m, rad], world frame."""
+        x = np.array(self._x)
+        if self._R is not None:
+            x[:3] = self._R @ x[:3]
+        return x
 
     @property
     def v(self) -> F64:
-        """(6,) its rate [m/s, rad/s]."""
-        return np.array(self._v)
+        """(6,) its rate [m/s, rad/s], world frame."""
+        v = np.array(self._v)
+        if self._R is not None:
+            v[:3] = self._R @ v[:3]
+        return v
 
     def reset(self) -> None:
         """Zero correction at rest (entering HYBRID: x_ref = x_hat, no jump)."""
@@ -249,6 +290,9 @@ class AdmittanceFilter:
         f = np.asarray(wrench, dtype=float).tolist()
         if not shaped:
             f = _shape(f, self.config)
+        R = self._R
+        if R is not None:
+            f[:3] = (R.T @ np.array(f[:3])).tolist()
         nx, nv = [0.0] * 6, [0.0] * 6
         for i, (fi, xi, vi, (a11, a12, a21, a22, b1, b2)) in enumerate(
             zip(f, self._x, self._v, self._coeffs, strict=True)
@@ -256,7 +300,7 @@ class AdmittanceFilter:
             nx[i] = a11 * xi + a12 * vi + b1 * fi
             nv[i] = a21 * xi + a22 * vi + b2 * fi
         self._x, self._v = nx, nv
-        return np.array(nx)
+        return np.array(nx) if R is None else self.x
 
 
 def apply_correction(T_world_hat: ArrayLike, x: ArrayLike) -> F64:

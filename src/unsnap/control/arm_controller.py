@@ -34,6 +34,7 @@ from unsnap.control.config_source import with_source
 from unsnap.control.defaults import default_admittance
 from unsnap.control.fast_so3 import exp_rotvec, rotvec_between
 from unsnap.control.ik import DifferentialIK, IKConfig
+from unsnap.control.impedance_tuner import ImpedanceTuner, TunerConfig, TunerOutput
 from unsnap.control.input_check import finite_vector
 from unsnap.control.kinematics import ArmKinematics
 from unsnap.control.modes import ArmMode, BumplessBlend
@@ -52,7 +53,8 @@ class ArmControllerConfig:
 
     blend_time [s]: fade of a mode switch. windup_position [m] / windup_orientation [rad]:
     how far the command may run ahead of the pose the IK reaches. posture: (7,) null-space
-    posture [rad], or None for the joints at `reset`.
+    posture [rad], or None for the joints at `reset`. tuner: the impedance tuner of a
+    pulling arm (`tune_pull`), or None (the admittance's fixed gains).
     """
 
     admittance: AdmittanceConfig = field(default_factory=default_admittance)
@@ -63,6 +65,7 @@ class ArmControllerConfig:
     windup_position: float = 2e-3
     windup_orientation: float = math.radians(1.5)
     posture: tuple[float, ...] | None = None
+    tuner: TunerConfig | None = None
 
     def __post_init__(self) -> None:
         check_range(self.blend_time, field="blend_time", low=0.0, high=10.0, unit="s")
@@ -109,6 +112,8 @@ class ArmControllerConfig:
                 kw["ik"] = IKConfig(**kw["ik"])
             if "range_of_motion" in kw:
                 kw["range_of_motion"] = RangeOfMotionConfig(**kw["range_of_motion"])
+            if kw.get("tuner") is not None and not isinstance(kw["tuner"], TunerConfig):
+                kw["tuner"] = TunerConfig(**kw["tuner"])
             if kw.get("posture") is not None:
                 kw["posture"] = tuple(float(v) for v in kw["posture"])
             return cls(**kw)
@@ -145,13 +150,15 @@ class ArmStatus:
 class ArmCommand:
     """q: (7,) joint position command [rad]; T_world_cmd (4, 4): the safe TCP command the
     IK tracked; T_world_ref (4, 4): the mode's reference before safety; correction (6,):
-    the admittance correction [m, rad]."""
+    the admittance correction [m, rad]; tuning: the impedance tuner's output of this tick
+    (gains, task frame, force budget), None when no tuner is running."""
 
     q: F64
     T_world_cmd: F64
     T_world_ref: F64
     correction: F64
     status: ArmStatus
+    tuning: TunerOutput | None = None
 
 
 class ArmController:
@@ -172,6 +179,7 @@ class ArmController:
         self.kin = kinematics
         self.ik = DifferentialIK(kinematics, c.ik)
         self.admittance = AdmittanceFilter(c.admittance, dt)
+        self.tuner = ImpedanceTuner(c.tuner, c.admittance, dt) if c.tuner is not None else None
         self.safety = SafetyLayer(c.safety, dt)
         self.blend = BumplessBlend(c.blend_time)
         self.rom = RangeOfMotionMonitor(c.range_of_motion)
@@ -226,6 +234,20 @@ class ArmController:
             raise ConfigError(f"{mode!r} is not one of {allowed}", field="mode") from None
         if m is not self.mode:
             self._pending = m
+
+    def tune_pull(self, *, direction: ArrayLike, release_force: float, mount_rating: float) -> None:
+        """Start the impedance tuner for a pull along `direction` (3,) (world, the release
+        direction) against the predicted `release_force` [N] (nan: unknown) with a mount
+        rated `mount_rating` [N]: the admittance's translational axes run in the release
+        frame from the base gains on (`control.impedance_tuner`)."""
+        if self.tuner is None:
+            raise ConfigError("this controller has no tuner (config.tuner is None)", field="tuner")
+        self.tuner.start(
+            direction=direction, release_force=release_force, mount_rating=mount_rating
+        )
+        self.admittance.set_frame(self.tuner.frame)
+        g = self.tuner.gains
+        self.admittance.set_gains(g.mass, g.damping, g.stiffness)
 
     @property
     def T_world_cmd(self) -> F64:
@@ -287,9 +309,14 @@ class ArmController:
         if self._pending is not None:
             self._switch(self._pending, T_hat, t)
             st.mode = self.mode
+        tuning: TunerOutput | None = None
         if self.mode is ArmMode.HYBRID:
             if wrench is not None:
-                x = self.admittance.step(self._wrench_at_tcp(wrench))
+                w_tcp = self._wrench_at_tcp(wrench)
+                tuner = self.tuner
+                if tuner is not None and tuner.active:
+                    tuning = self._retune(tuner, w_tcp)
+                x = self.admittance.step(w_tcp)
             else:
                 x = self.admittance.x
             T_raw = apply_correction(T_hat, x)
@@ -328,6 +355,7 @@ class ArmController:
             T_world_ref=T_ref,
             correction=self.admittance.x if self.mode is ArmMode.HYBRID else np.zeros(6),
             status=st,
+            tuning=tuning,
         )
         self.last = out
         return out
@@ -350,8 +378,20 @@ class ArmController:
         T[:3, :3] = exp_rotvec(-float(x[3]), -float(x[4]), -float(x[5])).dot(T_stop[:3, :3])
         return T
 
+    def _retune(self, tuner: ImpedanceTuner, w_tcp: F64) -> TunerOutput:
+        """The tuner's gains for this step, given to the filter when they changed."""
+        before = tuner.gains
+        xt, vt = self.admittance.state_task
+        out = tuner.update(w_tcp[:3], self.safety.T_world_cmd[:3, 3], xt, vt)
+        if out.gains is not before:
+            g = out.gains
+            self.admittance.set_gains(g.mass, g.damping, g.stiffness)
+        return out
+
     def _switch(self, mode: ArmMode, T_hat: F64, t: float) -> None:
         self._pending = None
+        if self.mode is ArmMode.HYBRID and mode is not ArmMode.HYBRID and self.tuner is not None:
+            self.tuner.stop()
         if mode is ArmMode.HYBRID:
             self.admittance.reset()
             T_new = T_hat
