@@ -52,7 +52,7 @@ def register(name: str) -> Callable[[Generator], Generator]:
 def get_generator(name: str) -> Generator:
     """The generator registered under `name`; KeyError names the known ones."""
     # importing the built-in geometry registers its generators
-    from unsnap.assembly import condenser  # noqa: F401
+    from unsnap.assembly import condenser, products  # noqa: F401
 
     try:
         return _REGISTRY[name]
@@ -63,6 +63,6 @@ def get_generator(name: str) -> Generator:
 
 
 def known_generators() -> list[str]:
-    from unsnap.assembly import condenser  # noqa: F401
+    from unsnap.assembly import condenser, products  # noqa: F401
 
     return sorted(_REGISTRY)
