@@ -113,3 +113,40 @@ def test_methods_of_the_paper_and_the_ablation():
 def test_unknown_method_names_the_known_ones():
     with pytest.raises(ConfigError, match=r"unknown method 'fancy'.*baseline.*proposed"):
         resolve_methods(["baseline", "fancy"])
+
+
+def test_autotune_is_proposed_with_the_impedance_tuner_and_needs_hybrid():
+    from unsnap.experiments.methods import AUTOTUNE, PROPOSED, TUNED
+    from unsnap.teleop.session_config import SessionConfig
+
+    (a,) = resolve_methods(["autotune"])
+    assert a == AUTOTUNE and a.name == "autotune" and a in TUNED and a not in ABLATION
+    cfg = a.session_config(timeout=5.0)
+    assert cfg.autotune and (cfg.dual_arm, cfg.affordance, cfg.hybrid) == (True, True, True)
+    assert not PROPOSED.session_config().autotune  # the paper's method keeps the fixed gains
+    assert "autotuned impedance" in a.label
+    assert [m.name for m in resolve_methods(["proposed,autotune"])] == ["proposed", "autotune"]
+    assert resolve_methods(["comparison-autotune"])[0].session_config().autotune
+    assert all(m.hybrid for m in TUNED)
+    with pytest.raises(ConfigError, match="autotune"):
+        SessionConfig(hybrid=False, autotune=True)
+
+
+def test_oscillations_are_counted_by_swings_above_the_threshold():
+    from unsnap.experiments.metrics import count_oscillations
+
+    t = np.arange(0.0, 0.5, 0.002)
+    ring = 30.0 + 20.0 * np.exp(-t / 0.1) * np.sin(2 * np.pi * 6.0 * t)  # 6 Hz, decaying
+    # swings of more than 5 N: the envelope 20 e^(-t/0.1) stays over ~2.5 N of half-swing
+    # for about 0.2 s, a bit more than one 6 Hz cycle
+    n = count_oscillations(ring)
+    assert 1 <= n <= 2
+    assert count_oscillations(30.0 + 20.0 * np.sin(2 * np.pi * 6.0 * t)) == 3  # 3 full cycles
+    assert count_oscillations(np.linspace(0.0, 80.0, 100)) == 0  # a ramp does not ring
+    assert count_oscillations(30.0 + 2.0 * np.sin(2 * np.pi * 6.0 * t)) == 0  # under 5 N
+    # 250 Hz chatter of +-10 N is gone after a 4-sample (one period) moving mean
+    chatter = 30.0 + 10.0 * np.sign(np.sin(2 * np.pi * 125.0 * t + 0.1))
+    assert count_oscillations(chatter) > 50 and count_oscillations(chatter, smooth=4) == 0
+    assert count_oscillations([np.nan, 1.0, np.nan]) == 0
+    with pytest.raises(ConfigError, match="threshold"):
+        count_oscillations(ring, threshold=-1.0)

@@ -1,5 +1,8 @@
-"""The methods compared in the paper (Baseline, Comparison, Proposed) and the full
-2 x 2 x 2 ablation over dual arms, affordance and the hybrid controller."""
+"""The methods compared in the paper (Baseline, Comparison, Proposed), the full
+2 x 2 x 2 ablation over dual arms, affordance and the hybrid controller, and the
+impedance tuner (issue 21) as a fourth switch on every hybrid combination: `autotune` is
+Proposed with the tuner; the other tuned combinations are selectable by name
+(`<combination>-autotune`) but not part of `--ablation`'s eight."""
 
 from __future__ import annotations
 
@@ -19,6 +22,7 @@ class MethodSpec:
     dual_arm: bool
     affordance: bool
     hybrid: bool
+    autotune: bool = False
 
     @property
     def name(self) -> str:
@@ -32,6 +36,7 @@ class MethodSpec:
                 "dual arm" if self.dual_arm else "single arm",
                 "affordance" if self.affordance else "no affordance",
                 "hybrid" if self.hybrid else "position control",
+                *(("autotuned impedance",) if self.autotune else ()),
             )
         )
 
@@ -41,7 +46,11 @@ class MethodSpec:
         """The session configuration of this method; everything but the switches (and the
         timeout) is the session's default, the same for every method."""
         cfg = SessionConfig(
-            dual_arm=self.dual_arm, affordance=self.affordance, hybrid=self.hybrid, timeout=timeout
+            dual_arm=self.dual_arm,
+            affordance=self.affordance,
+            hybrid=self.hybrid,
+            timeout=timeout,
+            autotune=self.autotune,
         )
         return cfg if monitors is None else replace(cfg, monitors=monitors)
 
@@ -49,6 +58,8 @@ class MethodSpec:
 BASELINE = MethodSpec(dual_arm=False, affordance=True, hybrid=False)
 COMPARISON = MethodSpec(dual_arm=False, affordance=True, hybrid=True)
 PROPOSED = MethodSpec(dual_arm=True, affordance=True, hybrid=True)
+
+AUTOTUNE = MethodSpec(dual_arm=True, affordance=True, hybrid=True, autotune=True)
 
 PAPER_METHODS: tuple[MethodSpec, ...] = (BASELINE, COMPARISON, PROPOSED)
 """The paper's three methods, in its order."""
@@ -63,6 +74,11 @@ ABLATION: tuple[MethodSpec, ...] = PAPER_METHODS + tuple(
 )
 """All eight combinations, the paper's three first."""
 
+TUNED: tuple[MethodSpec, ...] = (AUTOTUNE,) + tuple(
+    replace(m, autotune=True) for m in ABLATION if m.hybrid and m != PROPOSED
+)
+"""The impedance tuner on every hybrid combination, `autotune` (= Proposed + tuner) first."""
+
 
 def resolve_methods(
     names: Iterable[str] | None = None, *, ablation: bool = False
@@ -73,7 +89,7 @@ def resolve_methods(
     Raises:
         ConfigError: a name that is no method; the message lists the known names.
     """
-    pool = ABLATION
+    pool = ABLATION + TUNED
     by_name = {m.name: m for m in pool}
     wanted = [
         part.strip().lower() for n in (names or ()) for part in str(n).split(",") if part.strip()

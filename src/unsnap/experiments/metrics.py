@@ -109,3 +109,49 @@ def band(curves: Sequence[Sequence[float]] | F64) -> tuple[F64, F64]:
         )
     sd = np.where(cnt > 0, np.sqrt(var), np.nan)
     return mean, sd
+
+
+OSCILLATION_THRESHOLD = 5.0
+"""[N] A swing of the mount force counts as an oscillation when it rises and then falls by
+more than this (issue 21: post-release oscillations above 5 N)."""
+
+OSCILLATION_SMOOTHING = 0.02
+"""[s] Moving-mean window the force is smoothed with before swings are counted: the
+closed loop rings at a few hertz; the contacts' tick-to-tick chatter (hundreds of hertz
+in the exact mount load) is not ringing."""
+
+
+def count_oscillations(
+    values: Sequence[float] | F64, threshold: float = OSCILLATION_THRESHOLD, *, smooth: int = 1
+) -> int:
+    """Oscillations in a series (e.g. the mount force [N] after the release), after a
+    moving mean over `smooth` samples (1: none): each rise of more than `threshold` above
+    the lowest value since the last counted swing, followed by a fall of more than
+    `threshold` below the highest value of that rise, counts once. Non-finite samples are
+    skipped; a monotone or flat series has none."""
+    if not (math.isfinite(threshold) and threshold > 0.0):
+        raise ConfigError(
+            f"threshold must be a positive force [N], got {threshold!r}", field="threshold"
+        )
+    if smooth < 1:
+        raise ConfigError(f"smooth must be 1 or more samples, got {smooth!r}", field="smooth")
+    v = np.asarray(values, dtype=float).reshape(-1)
+    v = v[np.isfinite(v)]
+    if v.size == 0:
+        return 0
+    if smooth > 1 and v.size >= smooth:
+        v = np.convolve(v, np.full(smooth, 1.0 / smooth), mode="valid")
+    count = 0
+    lo = hi = float(v[0])
+    rising = False  # a rise of more than threshold is under way
+    for f in v.tolist():
+        if not rising:
+            lo = min(lo, f)
+            if f - lo > threshold:
+                rising, hi = True, f
+        else:
+            hi = max(hi, f)
+            if hi - f > threshold:
+                count += 1
+                rising, lo = False, f
+    return count

@@ -47,6 +47,7 @@ _STATS: tuple[tuple[str, str, bool], ...] = (
     ("marker_deviation_error_max", "marker_deviation_error_max", False),
     ("marker_position_error_rms_m", "marker_position_error_rms_m", False),
     ("marker_angle_error_rms_rad", "marker_angle_error_rms_rad", False),
+    ("post_release_oscillations", "post_release_oscillations", False),
 )
 
 
@@ -76,7 +77,13 @@ def summarise(
             vals = [getattr(r, fld) for r in (ok if only_ok else rs)]
             mean, sd, n = mean_sd(vals)
             finite = [v for v in vals if math.isfinite(v)]
-            s[key] = {"mean": mean, "sd": sd, "n": n, "max": max(finite) if finite else math.nan}
+            s[key] = {
+                "mean": mean,
+                "sd": sd,
+                "n": n,
+                "max": max(finite) if finite else math.nan,
+                "p95": float(np.percentile(finite, 95)) if finite else math.nan,
+            }
         for curve in (
             "deviation_scaled",
             "marker_deviation_scaled",
@@ -120,6 +127,34 @@ def _config_dict(config: ExperimentConfig) -> dict[str, Any]:
         "perturbation_ranges": asdict(PerturbationRanges()) if config.perturb else None,
         "assemblies": list(config.assemblies),
     }
+
+
+def peaks_table(summaries: Sequence[dict[str, Any]]) -> list[str]:
+    """The pulling arm's peak force spread and its ringing after the release (issue 21)."""
+    L = [
+        "",
+        "## Peak force and post-release oscillation",
+        "",
+        "Pulling arm, over all trials: 95th percentile and max of the peak mount force; "
+        "swings of the mount force of more than 5 N after the release "
+        "(`metrics.count_oscillations`).",
+        "",
+        "| method | peak mount force p95 [N] | peak mount force max [N] "
+        "| post-release oscillations > 5 N | max |",
+        "|---|---|---|---|---|",
+    ]
+    for s in summaries:
+        f, o = s["peak_mount_force_disassembly_N"], s["post_release_oscillations"]
+        L.append(
+            "| {m} | {p95} | {fmax} | {osc} | {omax} |".format(
+                m=s["method"],
+                p95=f"{f['p95']:.1f}" if math.isfinite(f["p95"]) else "–",
+                fmax=f"{f['max']:.1f}" if math.isfinite(f["max"]) else "–",
+                osc=_fmt(o),
+                omax=f"{o['max']:.0f}" if math.isfinite(o["max"]) else "–",
+            )
+        )
+    return L
 
 
 def summary_markdown(
@@ -171,6 +206,7 @@ def summary_markdown(
         "",
         "Failure reasons: " + "; ".join(f"{k} = {v}" for k, v in FAILURE_LABELS.items()) + ".",
     ]
+    L += peaks_table(summaries)
     if config.fiducial is not None:
         f = config.fiducial
         L += [

@@ -23,7 +23,12 @@ from unsnap.assembly.model import Assembly
 from unsnap.errors import ConfigError
 from unsnap.experiments.fiducial import FiducialConfig, FiducialRig, observation_arrays
 from unsnap.experiments.methods import MethodSpec
-from unsnap.experiments.metrics import deviation_series, scale_to_duration
+from unsnap.experiments.metrics import (
+    OSCILLATION_SMOOTHING,
+    count_oscillations,
+    deviation_series,
+    scale_to_duration,
+)
 from unsnap.teleop.phases import Phase
 from unsnap.teleop.session_config import MonitorConfig
 
@@ -102,6 +107,9 @@ class TrialRecord:
     # affordance's quasi-static pull (`teleop.build`, `affordance.directions`)
     peak_release_force_N: float = math.nan
     predicted_release_force_N: float = math.nan
+    # swings of more than 5 N of the pulling arm's mount force after the release
+    # (metrics.count_oscillations); nan when the part never came off
+    post_release_oscillations: float = math.nan
 
     SERIES: ClassVar[tuple[str, ...]] = (
         "deviation_scaled",
@@ -181,6 +189,8 @@ def _run(spec: TrialSpec) -> TrialRecord:
                     next_t[0] += period
 
             session.on_tick = on_tick
+        after = _AfterRelease(cfg.disassembly_arm, session.on_tick)
+        session.on_tick = after
         result = session.run()
         if rig is not None and observations[-1].t < result.duration - 1e-9:
             observations.append(rig.observe(session.t))
@@ -240,9 +250,33 @@ def _run(spec: TrialSpec) -> TrialRecord:
         peak_release_force_N=float(result.peak_release_force),
         predicted_release_force_N=float(session.affordances[cfg.target_part].peak_force),
     )
+    if released is not None:
+        n = max(1, round(OSCILLATION_SMOOTHING / session.backend.control_period))
+        rec.post_release_oscillations = float(count_oscillations(after.forces, smooth=n))
     if observations:
         _marker_metrics(rec, observations, duration)
     return rec
+
+
+class _AfterRelease:
+    """Per tick from the release on: the arm's mount force [N] (the physical load, as the
+    monitors take it), then the previous tick callback, if any."""
+
+    def __init__(self, arm: str, then: Any = None):
+        self.arm, self.then = arm, then
+        self.forces: list[float] = []
+
+    def __call__(self, s: Any) -> None:
+        if s.phase in (Phase.RELEASED, Phase.DONE):
+            exact = s.backend.mount_load(self.arm)
+            if exact is not None:
+                w, R = exact
+                f = (w - s.compensation[self.arm].weight_wrench(R))[:3]
+            else:
+                f = s.last_wrenches[self.arm][:3]
+            self.forces.append(float(np.linalg.norm(f)))
+        if self.then is not None:
+            self.then(s)
 
 
 def _marker_metrics(rec: TrialRecord, observations: list[Any], duration: float) -> None:

@@ -52,6 +52,10 @@ EPISODE_UNITS = {
     "action/{arm}/q_cmd": "rad",
     "action/{arm}/T_world_cmd": "4x4 transform, m",
     "action/{arm}/gripper_target": "m",
+    "action/{arm}/admittance_gains": "rows M [kg, kg m^2], D [N s/m, N m s/rad], K [N/m, "
+    "N m/rad] per admittance axis (along, across, across the release direction; rx, ry, rz)",
+    "action/{arm}/admittance_frame": "3x3 R_world_task: columns the admittance's axes",
+    "action/{arm}/force_budget": "N (the impedance tuner's peak force budget)",
     "obs/hand/T_world_target": "4x4 transform, m (NaN: hand lost)",
     "obs/hand/grip_closed": "0/1",
     "obs/phase": "index into meta.phases",

@@ -21,6 +21,7 @@ import numpy as np
 
 from unsnap.affordance.selection import GraspSelector
 from unsnap.control.arm_controller import ArmCommand, ArmController, ArmControllerConfig
+from unsnap.control.impedance_tuner import TunerConfig
 from unsnap.control.kinematics import ArmKinematics, T_world_base_from_mount
 from unsnap.control.modes import ArmMode
 from unsnap.control.wrench_guard import GuardAction
@@ -131,6 +132,8 @@ class Session:
                 # The paper's position-control baseline: the mount wrench is only watched.
                 wrench = replace(base.safety.wrench, action=GuardAction.MONITOR)
                 ccfg = replace(base, safety=replace(base.safety, wrench=wrench))
+            if mount.name == cfg.disassembly_arm and cfg.autotune and ccfg.tuner is None:
+                ccfg = replace(ccfg, tuner=TunerConfig())
             self.controllers[mount.name] = ArmController(
                 ArmKinematics(T_base), ccfg, dt=dt, name=mount.name
             )
@@ -418,6 +421,14 @@ class Session:
             self._pull_start_p = self._tcp(g.arm)[:3, 3].copy()
             if c.pull_orientation == "hold":
                 self._R_pull = self.controllers[g.arm].T_world_cmd[:3, :3].copy()
+            arrows = self._arrows_world(c.target_part) if c.autotune else ()
+            if arrows:
+                # The release direction the hooks let go along: the first arrow's.
+                self.controllers[g.arm].tune_pull(
+                    direction=arrows[0].direction,
+                    release_force=self.affordances[c.target_part].peak_force,
+                    mount_rating=c.monitors.mount_force_limit,
+                )
             self.controllers[g.arm].set_mode(ArmMode.HYBRID if c.hybrid else ArmMode.POSITION)
             self._clutch.release()
             self.log.go(now, Phase.PULL, "hybrid" if c.hybrid else "position")
@@ -662,6 +673,11 @@ class Session:
             s[f"action/{name}/q_cmd"] = cmd.q
             s[f"action/{name}/T_world_cmd"] = cmd.T_world_cmd
             s[f"action/{name}/gripper_target"] = g.target_width
+            if self.controllers[name].tuner is not None:
+                tu = cmd.tuning or self.controllers[name].tuner.output()  # type: ignore[union-attr]
+                s[f"action/{name}/admittance_gains"] = tu.gains.as_array()
+                s[f"action/{name}/admittance_frame"] = tu.frame
+                s[f"action/{name}/force_budget"] = tu.budget
         s["obs/hand/T_world_target"] = (
             hand.T_world_target if hand.valid else np.full((4, 4), np.nan)
         )

@@ -84,6 +84,10 @@ class SessionConfig:
     pull_guide: with the affordance shown, the pulling arm goes along the arrows and the
     hand sets only how far (`teleop/pull_guide.py`: the hand's sideways error would push
     the cover's flanges against the housing's walls and jam it like a drawer).
+    autotune: the pulling arm's admittance gains come from the impedance tuner
+    (`control/impedance_tuner.py`: the affordance's release force and direction, the
+    mount's rating and the stiffness the wrist measures), not the fixed defaults; needs
+    `hybrid`.
     """
 
     dual_arm: bool = True
@@ -111,6 +115,7 @@ class SessionConfig:
     reachable_only: bool = True  # show only candidates the arm's IK can reach
     pull_orientation: str = "hold"
     pull_guide: bool = True
+    autotune: bool = False
 
     def __post_init__(self) -> None:
         check_range(self.control_period, field="control_period", low=1e-4, high=0.05, unit="s")
@@ -122,6 +127,8 @@ class SessionConfig:
             raise ConfigError(
                 f"{self.pull_orientation!r} is not one of hold, hand", field="pull_orientation"
             )
+        if self.autotune and not self.hybrid:
+            raise ConfigError("the impedance tuner needs hybrid control", field="autotune")
         if self.dual_arm and self.fixation_arm == self.disassembly_arm:
             raise ConfigError("the two arms must differ", field="fixation_arm")
 
@@ -134,7 +141,7 @@ class SessionConfig:
             (True, True, True): "proposed",
         }
         key = (self.dual_arm, self.affordance, self.hybrid)
-        return names.get(
+        name = names.get(
             key,
             "{}-{}-{}".format(
                 "dual" if self.dual_arm else "single",
@@ -142,3 +149,6 @@ class SessionConfig:
                 "hybrid" if self.hybrid else "position",
             ),
         )
+        if self.autotune:
+            return "autotune" if name == "proposed" else f"{name}-autotune"
+        return name

@@ -1,0 +1,45 @@
+"""The autotune session: the pulling arm's admittance gains come from the impedance tuner
+and are recorded every tick; the fixed-gain methods record none."""
+
+import numpy as np
+import pytest
+
+from unsnap.teleop.build import EPISODE_UNITS, build_session
+from unsnap.teleop.phases import Phase
+from unsnap.teleop.session_config import SessionConfig
+
+
+@pytest.mark.slow
+def test_autotune_records_the_tuned_gains_and_the_budget_per_tick():
+    s = build_session(SessionConfig(autotune=True, timeout=30.0), seed=1, record=True)
+    assert s.controllers["right"].tuner is not None and s.controllers["left"].tuner is None
+    r = s.run()
+    assert r.success, r.phase_log.transitions[-1]
+    ep = s.recorder.episode({})
+    G = ep.series["action/right/admittance_gains"]  # (n, 3, 6): M, D, K per axis
+    budget = ep.series["action/right/force_budget"]
+    frame = ep.series["action/right/admittance_frame"]
+    assert G.shape == (ep.n, 3, 6) and frame.shape == (ep.n, 3, 3)
+    assert "action/left/admittance_gains" not in ep.series
+    for key in ("admittance_gains", "admittance_frame", "force_budget"):
+        assert f"action/{{arm}}/{key}" in EPISODE_UNITS
+    phase = ep.series["obs/phase"].astype(int)
+    pull = phase == list(Phase).index(Phase.PULL)
+    # the budget of the built-in cover: min(0.6 x 150 N, 1.5 x the predicted release force)
+    predicted = s.affordances["front_cover"].peak_force
+    assert budget[pull] == pytest.approx(min(90.0, 1.5 * predicted))
+    # by the release: stiffer across than along, more damping than the fixed gains
+    K, D = G[pull][-1][2], G[pull][-1][1]
+    assert K[0] < K[1] == K[2]
+    assert D[0] > s.controllers["right"].config.admittance.damping[0]
+    # the gains moved within the rate limit, tick to tick
+    ratio = np.abs(np.log(G[pull][1:] / G[pull][:-1]))
+    rate = s.controllers["right"].tuner.config.rate
+    assert ratio.max() <= rate * s.backend.control_period + 1e-12
+
+
+@pytest.mark.slow
+def test_fixed_gain_sessions_record_no_gains():
+    s = build_session(SessionConfig(), seed=1, record=True)
+    s.run(max_ticks=5)
+    assert not any("admittance" in k for k in s.recorder.episode({}).series)
