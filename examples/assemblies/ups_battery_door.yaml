@@ -8,8 +8,8 @@
 # Product and numbers (E = our estimate, not read from a catalogue or data sheet here):
 # - Body 100 x 290 x 160 mm (W x D x H), 5.0 kg with its sealed lead-acid battery: the size
 #   and weight class of 600-850 VA desktop units (E: recalled, not checked against a data
-#   sheet). A product this small must weigh this much for the cell: a light box is shoved
-#   by the fixation gripper's first finger contact (see the report of examples/assemblies).
+#   sheet). A product this small must be this heavy for the cell: a light box is shoved
+#   by the fixation gripper's first finger contact (measured: junction_box.yaml).
 # - Walls 2.5 mm, ABS body and door (E: typical of moulded housings of this size).
 # - Hooks: one side tab on each side skirt, L = 12 mm, h = 2 mm, b = 8 mm, undercut
 #   0.8 mm, entry 30 deg, return 35 deg (E: inside the ranges of unsnap.assembly.generate,
@@ -20,11 +20,16 @@
 # - Fixing lugs 30 mm out of the side walls: not on a real UPS (E); the Hand-E's 50 mm
 #   stroke cannot span the 100 mm body, so the fixation arm needs them. The door's pull lip
 #   (20 mm) stands for the finger grip of a real door.
-# - Where it stands: on the table (z = 0) at y = 0 or -0.1 the pulling (right) arm runs into
-#   A4's limit with the wrist at A6 ~ 0 while reaching the door's lip 0.16 m above the
-#   table ("arm range of motion exceeded", seed 0); at y = +0.1 the fixation arm reaches
-#   none of the lugs' grasps. On the riser the door's lip is 0.46 m up, as the built-in
+# - Where it stands: on the table (z = 0), at y = 0 and at y = -0.1, the pulling (right)
+#   arm stopped with "arm range of motion exceeded" on its way to the door's lip 0.16 m
+#   above the table (seed 0; at y = 0 with A4 at -118 deg of its +-120 and A6 near 0, the
+#   wrist singularity); at y = +0.1 the fixation arm reaches none of the lugs' grasps. On the riser the door's lip is 0.46 m up, as the built-in
 #   condenser cover's is 0.55 m up.
+# - The 0.08 kg door is light for the pulling grasp: the Hand-E closes at its lowest force
+#   (20 N) until both fingers touch, so a grasp that sits off the lip's mid-plane first
+#   pushes the door. In seed 2 (of 0-4) the door was 8 mm sideways and 6 mm up, off its
+#   hooks, when the pull began (the run's hook peak, 76.5 N, came before the pull); the
+#   pull then dragged it askew until it slipped in the fingers.
 # Mates: two side tabs, held sideways by the opposite skirt (guided): a straight pull.
 name: ups_battery_door
 target: door
