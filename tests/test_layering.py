@@ -74,9 +74,7 @@ KNOWN: dict[tuple[str, str], str] = {
     ("unsnap.assembly.generate", "unsnap.teleop.session_config"): "reads the session's budget",
 }
 # Circles (their modules) still allowed, with the reason.
-KNOWN_CIRCLES: dict[frozenset[str], str] = {
-    frozenset({"unsnap.assembly.condenser", "unsnap.assembly.generators"}): "to break",
-}
+KNOWN_CIRCLES: dict[frozenset[str], str] = {}
 
 
 @dataclass(frozen=True)

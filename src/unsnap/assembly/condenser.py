@@ -12,14 +12,16 @@ hook on it. Both surfaces are closed (watertight).
 from __future__ import annotations
 
 from collections.abc import Mapping
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
 import numpy as np
 import trimesh
 
-from unsnap.assembly.generators import GeneratorContext, register
 from unsnap.assembly.hook_geometry import catch_window, hook_solids
 from unsnap.errors import ConfigError, check_range
+
+if TYPE_CHECKING:
+    from unsnap.assembly.generators import Generator, GeneratorContext
 
 _HOUSING_DEFAULTS: dict[str, Any] = {
     "size": [0.8, 0.3, 0.55],
@@ -98,7 +100,6 @@ def _clean(mesh: trimesh.Trimesh, what: str) -> trimesh.Trimesh:
     return mesh
 
 
-@register("condenser_housing")
 def condenser_housing(params: Mapping[str, Any], ctx: GeneratorContext) -> trimesh.Trimesh:
     """The housing shell [m]; catches of `ctx` become windows through its walls."""
     p = _params(params, _HOUSING_DEFAULTS, "condenser_housing")
@@ -150,7 +151,6 @@ def condenser_housing(params: Mapping[str, Any], ctx: GeneratorContext) -> trime
     return _clean(shell, "condenser housing")
 
 
-@register("condenser_cover")
 def condenser_cover(params: Mapping[str, Any], ctx: GeneratorContext) -> trimesh.Trimesh:
     """The front cover [m], in the frame whose origin is the bottom centre of the housing's
     front face (y = 0 is that face; the cover lies at y < 0 and wraps back to y = flange_depth).
@@ -207,3 +207,10 @@ def condenser_cover(params: Mapping[str, Any], ctx: GeneratorContext) -> trimesh
         )
         cover = trimesh.boolean.union([cover, *adds], engine="manifold")
     return _clean(cover, "condenser cover")
+
+
+GENERATORS: dict[str, Generator] = {
+    "condenser_housing": condenser_housing,
+    "condenser_cover": condenser_cover,
+}
+"""This module's generators by name (registered by `unsnap.assembly.generators`)."""

@@ -7,6 +7,7 @@ hooks, windows and slots are cut where the mates say they are.
 
 from __future__ import annotations
 
+import functools
 from collections.abc import Callable, Mapping
 from dataclasses import dataclass, field
 from typing import Any
@@ -49,11 +50,20 @@ def register(name: str) -> Callable[[Generator], Generator]:
     return deco
 
 
+@functools.cache
+def _register_builtins() -> None:
+    """Register the built-in geometry's generators (the condenser unit, small products),
+    once. Those modules list theirs in `GENERATORS` and import nothing from this one at run
+    time, so the registry and its generators form no import circle."""
+    from unsnap.assembly import condenser, products
+
+    for module in (condenser, products):
+        _REGISTRY.update(module.GENERATORS)
+
+
 def get_generator(name: str) -> Generator:
     """The generator registered under `name`; KeyError names the known ones."""
-    # importing the built-in geometry registers its generators
-    from unsnap.assembly import condenser, products  # noqa: F401
-
+    _register_builtins()
     try:
         return _REGISTRY[name]
     except KeyError:
@@ -63,6 +73,5 @@ def get_generator(name: str) -> Generator:
 
 
 def known_generators() -> list[str]:
-    from unsnap.assembly import condenser, products  # noqa: F401
-
+    _register_builtins()
     return sorted(_REGISTRY)

@@ -21,14 +21,16 @@ on top) turns both parts by their pose in the assembly file.
 from __future__ import annotations
 
 from collections.abc import Mapping
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
 import trimesh
 
 from unsnap.assembly.condenser import _aabb, _clean, _params, _pos, _vec
-from unsnap.assembly.generators import GeneratorContext, register
 from unsnap.assembly.hook_geometry import catch_window, hook_solids
 from unsnap.errors import ConfigError, check_range
+
+if TYPE_CHECKING:
+    from unsnap.assembly.generators import Generator, GeneratorContext
 
 SIDES = ("left", "right", "top", "bottom")
 """Lid edges that may carry a skirt: -x, +x, +z, -z of the box."""
@@ -85,7 +87,6 @@ def _sides(v: Any) -> list[str]:
     return out
 
 
-@register("open_box")
 def open_box(params: Mapping[str, Any], ctx: GeneratorContext) -> trimesh.Trimesh:
     """The box shell [m], open at y = -size[1] / 2; catches of `ctx` become windows."""
     p = _params(params, _BOX_DEFAULTS, "open_box")
@@ -149,7 +150,6 @@ def open_box(params: Mapping[str, Any], ctx: GeneratorContext) -> trimesh.Trimes
     return _clean(shell, "open box")
 
 
-@register("skirted_lid")
 def skirted_lid(params: Mapping[str, Any], ctx: GeneratorContext) -> trimesh.Trimesh:
     """The lid [m] in the frame whose origin is the bottom centre of the box's front face;
     hooks of `ctx` become tongues with lips, freed from their skirt by a U-shaped slot."""
@@ -207,3 +207,7 @@ def skirted_lid(params: Mapping[str, Any], ctx: GeneratorContext) -> trimesh.Tri
         )
         lid = trimesh.boolean.union([lid, *adds], engine="manifold")
     return _clean(lid, "skirted lid")
+
+
+GENERATORS: dict[str, Generator] = {"open_box": open_box, "skirted_lid": skirted_lid}
+"""This module's generators by name (registered by `unsnap.assembly.generators`)."""
