@@ -18,18 +18,22 @@
 # - ABS: E, permissible strain and friction from the materials table (materials.py).
 # - Door mass: mesh volume x 1050 kg/m^3 (ABS, generate.DENSITY), rounded.
 # - Fixing lugs 30 mm out of the side walls: not on a real UPS (E); the Hand-E's 50 mm
-#   stroke cannot span the 100 mm body, so the fixation arm needs them. The door's pull lip
-#   (20 mm) stands for the finger grip of a real door.
+#   stroke cannot span the 100 mm body, so the fixation arm needs them. The door's grip rib
+#   (4 mm thick, 30 mm out of the door, 40 mm tall) stands for the thumb grip of a real
+#   door (E).
 # - Where it stands: on the table (z = 0), at y = 0 and at y = -0.1, the pulling (right)
 #   arm stopped with "arm range of motion exceeded" on its way to the door's lip 0.16 m
 #   above the table (seed 0; at y = 0 with A4 at -118 deg of its +-120 and A6 near 0, the
 #   wrist singularity); at y = +0.1 the fixation arm reaches none of the lugs' grasps. On the riser the door's lip is 0.46 m up, as the built-in
 #   condenser cover's is 0.55 m up.
-# - The 0.08 kg door is light for the pulling grasp: the Hand-E closes at its lowest force
-#   (20 N) until both fingers touch, so a grasp that sits off the lip's mid-plane first
-#   pushes the door. In seed 2 (of 0-4) the door was 8 mm sideways and 6 mm up, off its
-#   hooks, when the pull began (the run's hook peak, 76.5 N, came before the pull); the
-#   pull then dragged it askew until it slipped in the fingers.
+# - Why a rib across x, not a pull lip along the top edge: the 0.08 kg door is light for
+#   the pulling grasp. The Hand-E closes at its lowest force (20 N) until both fingers
+#   touch, so a grasp off the feature's mid-plane first pushes the door along the closing
+#   axis. Fingers on a lip close along z, where the side tabs leave the door 2 mm of play
+#   (their windows' side play): with a 20 mm lip, seeds 0-4 released in 4 of 5, and in
+#   seed 2 the door was 8 mm sideways and 6 mm up, off its hooks, when the pull began (the
+#   run's hook peak, 76.5 N, came before the pull), then slipped in the fingers. Fingers on
+#   the rib close along x, the axis the side tabs guide stiffly: 5 of 5.
 # Mates: two side tabs, held sideways by the opposite skirt (guided): a straight pull.
 name: ups_battery_door
 target: door
@@ -53,7 +57,8 @@ parts:
     generator:
       name: skirted_lid
       params: {box_size: [0.10, 0.29, 0.16], gap: 0.0005, thickness: 0.0025, skirt_depth: 0.028,
-               skirts: [left, right, top], lip_depth: 0.02}
+               skirts: [left, right, top], rib_size: [0.004, 0.03, 0.04],
+               rib_center_xz: [0.0, 0.08]}
 
 mates:
   - &side_tab

@@ -123,8 +123,8 @@ def test_the_ups_door_comes_off_in_a_session_with_the_proposed_method() -> None:
     assert np.isfinite(r.disassembly_time) and r.disassembly_time < 20.0
     # the hooks carried load and released; neither mount came near its rating
     assert 0.3 * predicted / 2 < r.peak_hook_force < predicted
-    # the simulation's release force is the one the affordance predicts (43.4 / 42.0 N)
-    assert r.peak_release_force == pytest.approx(predicted, rel=0.15)
+    # the simulation's release force is the one the affordance predicts (39.6 / 42.0 N)
+    assert r.peak_release_force == pytest.approx(predicted, rel=0.1)
     limit = cfg.monitors.mount_force_limit
     assert max(r.peak_mount_force.values()) < 0.5 * limit
     door = session.backend.part_pose("door")[:3, 3]
