@@ -39,6 +39,7 @@ each of them too.
 from __future__ import annotations
 
 import ast
+import itertools
 from dataclasses import dataclass
 from pathlib import Path
 
@@ -263,6 +264,27 @@ def _cycles(graph: dict[str, dict[str, Import]]) -> list[list[str]]:
     return out
 
 
+def _shortest_circle(graph: dict[str, dict[str, Import]], comp: list[str]) -> list[str]:
+    """The shortest circle from comp[0] back to itself inside the component (BFS)."""
+    start, members = comp[0], set(comp)
+    came: dict[str, str] = {}
+    frontier = [start]
+    while frontier:
+        nxt = []
+        for v in frontier:
+            for w in graph[v]:
+                if w == start:
+                    path = [v]
+                    while path[-1] != start:
+                        path.append(came[path[-1]])
+                    return [*reversed(path), start]
+                if w in members and w not in came:
+                    came[w] = v
+                    nxt.append(w)
+        frontier = nxt
+    raise AssertionError(f"no circle through {start}")
+
+
 def test_no_import_circles() -> None:
     graph = _edges()
     msgs = []
@@ -271,13 +293,10 @@ def test_no_import_circles() -> None:
     for comp in _cycles(graph):
         if frozenset(comp) in KNOWN_CIRCLES:
             continue
-        members = set(comp)
-        lines = [
-            f"    {imp.where()}  (-> {d})"
-            for m in comp
-            for d, imp in graph[m].items()
-            if d in members
-        ]
-        msgs.append(f"circle among {comp}:\n" + "\n".join(lines))
+        path = _shortest_circle(graph, comp)
+        lines = [f"    {graph[a][b].where()}  (-> {b})" for a, b in itertools.pairwise(path)]
+        msgs.append(
+            f"{' -> '.join(path)} ({len(comp)} modules in its component):\n" + "\n".join(lines)
+        )
     assert not msgs, "import circles:\n" + "\n".join(msgs)
     assert not stale, f"KNOWN_CIRCLES entries that are no circle any more (delete them): {stale}"
