@@ -22,15 +22,22 @@
 #   snap-fit law (teleop/build.SNAPFIT_LAW: a fixed 20 kN/m penalty spring per hook,
 #   damping ratio 1) oscillated sideways and released within the first 0.5 s in a bare
 #   cell with nothing touching the lid (also with three hooks); two hooks on it, or four
-#   on this 0.22 kg lid, stay seated.
+#   on this 0.21 kg lid, stay seated. It is the law's damping: with three hooks on the
+#   0.1 kg lid and the same stiffness, damping ratios 0.3, 0.45 and 0.6 held them, 0.8
+#   and 1 released them (the damping acts as an applied force, outside MuJoCo's implicit
+#   integration).
 # - Hooks: one on each of the four skirts, L = 12 mm, h = 2 mm, b = 8 mm, undercut 1.0 mm,
 #   entry 30 deg, return 40 deg (E: inside the ranges of unsnap.assembly.generate, whose
 #   sources are listed there); root springs as the generator's, k_r for a deflection
 #   magnification Q = 1.5 (Suri et al. 2000's flexible base; E).
 # - PP: E, permissible strain and friction from the materials table (materials.py).
 # - Masses: mesh volumes x 905 kg/m^3 (PP, generate.DENSITY) and 750 kg/m^3 (MDF), rounded.
-# - The lid's 20 mm pull lip along its top edge stands for the pry slot of a real lid (a
-#   parallel gripper cannot use a slot).
+# - The lid's grip rib (4 mm thick, 30 mm out of the lid, 40 mm tall, at the hooks' centre)
+#   stands for the pry slot of a real lid, which a parallel gripper cannot use (E). With a
+#   20 mm pull lip along the lid's top edge instead, 0.1 m above the hooks' centre, the lid
+#   came off in 5 of seeds 0-4 too, but peeled: the release force measured in the
+#   simulation was 22-29 N against the 48.9 N the affordance predicts for a pull that
+#   moves the lid without turning it; pulled by the rib it measured 34.8-38.3 N.
 # Mates: four hooks, one per edge, each held sideways by the opposite skirt (guided): a
 # straight pull.
 #
@@ -61,13 +68,14 @@ parts:
       params: {size: [0.24, 0.09, 0.19], wall: 0.003, board_size: [0.45, 0.50, 0.018],
                board_bottom_z: -0.2, board_foot: 0.15}
   - name: lid
-    mass: 0.22
+    mass: 0.21
     # lid frame: bottom centre of the box's front face
     pose: {position: [0.0, -0.045, 0.2], quat: [1.0, 0.0, 0.0, 0.0]}
     generator:
       name: skirted_lid
       params: {box_size: [0.24, 0.09, 0.19], gap: 0.0005, thickness: 0.003, skirt_depth: 0.03,
-               skirts: [left, right, top, bottom], lip_depth: 0.02}
+               skirts: [left, right, top, bottom], rib_size: [0.004, 0.03, 0.04],
+               rib_center_xz: [0.0, 0.095]}
 
 mates:
   - &hook
