@@ -55,3 +55,25 @@ def test_the_memory_is_bounded(arm) -> None:
     for i in range(reachability.CACHE_SIZE + 3):
         reachability.reachable_mask(kin, q, T[:1], pregrasp_distance=0.05 + 1e-3 * i)
     assert len(reachability._CACHE) == reachability.CACHE_SIZE
+
+
+
+def test_a_reach_a_joint_limit_stops_is_not_followed(arm) -> None:
+    """The IK converges to both ends of a sweep past the base column, but a hand's
+    straight reach from one to the other (the tool's orientation kept) takes the wrist
+    through the column: the elbow's limit holds the gripper off the path, longer than
+    the range-of-motion monitor allows. Such a candidate is not shown."""
+    from unsnap.control.ik import DifferentialIK
+
+    kin, q, T = arm
+    ik = DifferentialIK(kin)
+    kin.update(q)
+    T_now = kin.T_world_tcp().copy()
+    assert reachability.follows(ik, q, T_now, T[0])  # a few centimetres: followed
+    a, b = T_now.copy(), T_now.copy()
+    a[:3, 3], b[:3, 3] = (0.25, 0.5, 0.4), (0.25, -0.5, 0.4)
+    ok, q_a = reachability.converge(ik, q, a)
+    assert ok
+    assert reachability.converge(ik, q_a, b)[0]  # the end alone is reachable
+    kin.update(q_a)
+    assert not reachability.follows(ik, q_a, kin.T_world_tcp().copy(), b)

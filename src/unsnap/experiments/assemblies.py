@@ -162,7 +162,7 @@ def write_assemblies(out: Path, rows: Sequence[dict[str, Any]]) -> list[Path]:
             w.writerow(
                 {
                     **{k: ("" if r[k] is None else r[k]) for k in keys},
-                    "failures": "; ".join(f"{k} {v}" for k, v in r["failures"].items()),
+                    "failures": "; ".join(f"{k} {v}" for k, v in (r["failures"] or {}).items()),
                 }
             )
     return [md, cs, js]

@@ -109,11 +109,11 @@ def misfits(
     holders = [(target, "the pulling arm")]
     if config.dual_arm:
         holders.insert(0, (config.fixation_part, "the fixation arm"))
-    for part, who in holders:
-        if len(affordances[part].quality) == 0:
+    for held, who in holders:
+        if len(affordances[held].quality) == 0:
             out.append(
                 Misfit(
-                    part, f"no grasp for {who} within the gripper's {stroke * 1e3:.0f} mm stroke"
+                    held, f"no grasp for {who} within the gripper's {stroke * 1e3:.0f} mm stroke"
                 )
             )
     aff = affordances[target]

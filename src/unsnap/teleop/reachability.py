@@ -2,8 +2,14 @@
 
 A candidate counts as reachable when the arm's own differential IK, run from the arm's
 current joints toward the pre-grasp pose and then the grasp pose, converges to both within
-tolerance without ending on a joint limit. This is the same IK the controller runs, so
-"shown" and "reachable" agree.
+tolerance without ending on a joint limit, and when it can follow the operator's reach to
+it: the straight line (and the shortest turn) from the gripper's pose now to the grasp,
+the path a hand that reaches for the ghost takes (`teleop.operator`), without a joint limit
+holding it off the path for as long as the range-of-motion monitor allows
+(`control.range_of_motion`: an arm that is stopped there fails the session). Converging
+alone is not enough: the IK can reach a pose by swinging the base joint half a turn, which
+a hand's straight reach never does. This is the same IK the controller runs, so "shown"
+and "reachable" agree.
 """
 
 from __future__ import annotations
@@ -16,7 +22,15 @@ import numpy as np
 
 from unsnap.control.ik import DifferentialIK
 from unsnap.control.kinematics import ArmKinematics
+from unsnap.control.range_of_motion import RangeOfMotionConfig
 from unsnap.geometry.se3 import F64
+from unsnap.teleop.trajectory import MinJerkReach
+
+# The operator's reach, followed: waypoints along it and IK steps of `dt` per waypoint.
+FOLLOW_WAYPOINTS = 60
+FOLLOW_STEPS = 4
+FOLLOW_DT = 0.01  # [s]
+CONTROL_PERIOD = 0.002  # [s] the session's control tick, on which the monitor counts
 
 
 def converge(
@@ -37,6 +51,38 @@ def converge(
         if r.position_error < tol[0] and r.orientation_error < tol[1]:
             return not r.joint_limited, q
     return False, q
+
+
+def follows(
+    ik: DifferentialIK,
+    q0: F64,
+    T_start: F64,
+    T_goal: F64,
+    *,
+    rom: RangeOfMotionConfig | None = None,
+) -> bool:
+    """Can the IK follow the straight reach from T_start to T_goal (4, 4) from joints q0?
+    False when a joint limit holds the TCP off the path, by more than the range-of-motion
+    tolerances, for as long as the monitor's `ticks` of control time."""
+    c = rom or RangeOfMotionConfig()
+    limit_steps = max(1, round(c.ticks * CONTROL_PERIOD / FOLLOW_DT))
+    reach = MinJerkReach(T_start, T_goal, 0.0, 1.0)
+    q = np.asarray(q0, dtype=float).copy()
+    posture = q.copy()
+    run = 0
+    for i in range(1, FOLLOW_WAYPOINTS + 1):
+        T = reach(i / FOLLOW_WAYPOINTS)
+        for _ in range(FOLLOW_STEPS):
+            r = ik.step(q, T, FOLLOW_DT, posture)
+            q = r.q
+            off = (
+                r.position_error > c.position_tolerance
+                or r.orientation_error > c.orientation_tolerance
+            )
+            run = run + 1 if (r.joint_limited and off) else 0
+            if run >= limit_steps:
+                return False
+    return True
 
 
 # Answers of `reachable_mask` by their inputs: the trials of an experiment in one worker
@@ -80,6 +126,8 @@ def _reachable(
     kin: ArmKinematics, q_start: F64, T_world_tcp: F64, pregrasp_distance: float
 ) -> np.ndarray:
     ik = DifferentialIK(kin)
+    kin.update(np.asarray(q_start, dtype=float))
+    T_now = kin.T_world_tcp().copy()
     out = np.zeros(len(T_world_tcp), dtype=bool)
     for i, T in enumerate(np.asarray(T_world_tcp, dtype=float)):
         T_pre = T.copy()
@@ -87,5 +135,5 @@ def _reachable(
         ok, q = converge(ik, q_start, T_pre)
         if ok:
             ok, _ = converge(ik, q, T, iters=100)
-        out[i] = ok
+        out[i] = ok and follows(ik, q_start, T_now, T)
     return out
