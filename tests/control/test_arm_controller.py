@@ -237,7 +237,7 @@ def test_tune_pull_runs_the_admittance_in_the_release_frame_with_tuned_gains():
     from unsnap.control.impedance_tuner import TunerConfig
 
     u = np.array([0.0, -1.0, 1.0]) / np.sqrt(2.0)
-    arm = KinematicArm(ArmControllerConfig(tuner=TunerConfig()))
+    arm = KinematicArm(ArmControllerConfig(tuner=TunerConfig(across_ratio=2.0)))
     arm.ctl.tune_pull(direction=u, release_force=62.2, mount_rating=150.0)
     arm.ctl.set_mode(ArmMode.HYBRID)
     p0, outs, f = arm.T_home[:3, 3].copy(), [], np.zeros(6)

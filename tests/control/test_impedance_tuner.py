@@ -57,10 +57,11 @@ def test_closed_form_gains_for_given_estimates():
 
 
 def test_closed_forms_clip_to_the_gain_ranges():
-    c = TunerConfig()
+    c = TunerConfig(contact_frequency=2.0)  # a slow loop on a stiff wall: the heaviest M
     g = target_gains(budget=1e4, stiffness_along=1e5, stiffness_across=1e5, base=BASE, config=c)
     assert g.stiffness[0] == c.stiffness_gain_range[1]
     assert g.mass[0] == c.mass_range[1]
+    c = TunerConfig()
     g = target_gains(budget=1.0, stiffness_along=1e3, stiffness_across=1e3, base=BASE, config=c)
     assert g.stiffness[0] == c.stiffness_gain_range[0] and g.mass[0] == c.mass_range[0]
 
@@ -229,7 +230,7 @@ def test_energy_tank_keeps_the_variable_gain_filter_passive():
 
 
 def test_an_empty_tank_refuses_energy_injecting_changes():
-    tuner = ImpedanceTuner(TunerConfig(tank_initial=0.0, tank_max=1e-9), BASE, DT)
+    tuner = ImpedanceTuner(TunerConfig(across_ratio=2.0, tank_initial=0.0, tank_max=1e-9), BASE, DT)
     tuner.start(direction=U, release_force=62.2, mount_rating=150.0)
     K0 = tuner.gains.stiffness.copy()
     x = np.array([0.0, 0.01, 0.0, 0.0, 0.0, 0.0])  # stretched across: raising K costs energy
@@ -238,7 +239,7 @@ def test_an_empty_tank_refuses_energy_injecting_changes():
     assert out.estimated and tuner.target.stiffness[1] > K0[1]
     assert tuner.gains.stiffness[1] == K0[1]  # refused: nothing in the tank
     # the same change with energy in the tank is made (rate-limited)
-    tuner = ImpedanceTuner(TunerConfig(tank_initial=1.0), BASE, DT)
+    tuner = ImpedanceTuner(TunerConfig(across_ratio=2.0, tank_initial=1.0), BASE, DT)
     tuner.start(direction=U, release_force=62.2, mount_rating=150.0)
     tuner.update(-U * 50.0, np.zeros(3), x, np.zeros(6))
     assert tuner.gains.stiffness[1] > K0[1] and tuner.tank < 1.0

@@ -28,10 +28,12 @@ def test_autotune_records_the_tuned_gains_and_the_budget_per_tick():
     # the budget of the built-in cover: min(0.6 x 150 N, 1.5 x the predicted release force)
     predicted = s.affordances["front_cover"].peak_force
     assert budget[pull] == pytest.approx(min(90.0, 1.5 * predicted))
-    # by the release: stiffer across than along, more damping than the fixed gains
+    # by the release: K = budget / lead along (across_ratio 1: the same across), and D from
+    # the measured stiffness: more than the fixed gains'
+    tuner = s.controllers["right"].tuner
     K, D = G[pull][-1][2], G[pull][-1][1]
-    assert K[0] < K[1] == K[2]
-    assert D[0] > s.controllers["right"].config.admittance.damping[0]
+    assert K[0] == K[1] == K[2] == pytest.approx(budget[pull][-1] / tuner.config.lead)
+    assert tuner.estimated and D[0] > s.controllers["right"].config.admittance.damping[0]
     # the gains moved within the rate limit, tick to tick
     ratio = np.abs(np.log(G[pull][1:] / G[pull][:-1]))
     rate = s.controllers["right"].tuner.config.rate

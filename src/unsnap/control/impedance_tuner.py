@@ -14,7 +14,7 @@ Closed forms (per translational task axis i; k_i the environment's stiffness est
     stiffness   K_u = clip(F_B / lead, K_lo, K_hi)        soft along: the virtual spring
                                                           alone reaches F_B only at a hand
                                                           lead of `lead`
-                K_n = clip(across_ratio * K_u, K_lo, K_hi) stiff across
+                K_n = clip(across_ratio * K_u, K_lo, K_hi) across (ratio >= 1)
     mass        M_i = clip((K_i + k_i) / (2 pi f_c)^2, M_lo, M_hi)
     damping     D_i = 2 zeta_c sqrt((K_i + k_i) M_i)
 
@@ -70,8 +70,12 @@ class TunerConfig:
     mount_fraction: float = 0.6
     release_factor: float = 1.5
     lead: float = 0.045
-    across_ratio: float = 2.0
-    contact_frequency: float = 4.0
+    # K across = K along: 2 (stiffer across) turned the cover in the fingers in 2 of 20
+    # perturbed trials (the appliance stands up to 10 mm / 5 deg off the pose the arrows
+    # assume, and a stiff lateral spring pushes the part against that error); see
+    # docs/reproduction.md, "Autotuned impedance"
+    across_ratio: float = 1.0
+    contact_frequency: float = 6.0
     contact_damping_ratio: float = 1.0
     probe_distance: float = 0.003
     prior_stiffness: float = 2.0e4
