@@ -129,3 +129,23 @@ def test_session_config_is_validated():
     assert SessionConfig(dual_arm=False).method == "comparison"
     assert SessionConfig().method == "proposed"
     assert SessionConfig(affordance=False).method == "dual-no_affordance-hybrid"
+
+
+def test_the_pull_starts_where_the_gripper_is_not_where_the_old_clutch_put_the_hand():
+    """The grasp moves the arm on its own (align, close), so the hand's mapping of the
+    approach no longer points at the gripper when the pull begins. The pull guide must
+    start from the arm's command, or the first pull command points that offset away, into
+    the seat for a grasp that ended in front of where the hand was (a generated cover: 5 mm
+    into the housing, 188 N at the mount within 0.15 s)."""
+    s = build_session(seed=0)
+    arm = s.config.disassembly_arm
+    while s.phase is not Phase.PULL and not s.phase.terminal:
+        before = s.controllers[arm].T_world_cmd.copy()
+        s.tick()
+    assert s.phase is Phase.PULL, s.result().summary()
+    guide = s._guide
+    assert guide is not None
+    np.testing.assert_allclose(guide._point0, before[:3, 3], atol=1e-12)
+    # the first pull command moved at most a control tick's worth from there
+    step = np.linalg.norm(s.controllers[arm].T_world_cmd[:3, 3] - before[:3, 3])
+    assert step < 0.25 * s.backend.control_period + 1e-9, step

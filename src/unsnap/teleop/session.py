@@ -605,6 +605,11 @@ class Session:
             self._check_release()
         if self.phase is not ph and self.phase in (Phase.DISASSEMBLY_APPROACH, Phase.PULL):
             self._clutch.release()  # re-engage on the next hand pose for the new motion
+        if T_active is not None and not self._clutch.engaged:
+            # The hand pose was mapped through the clutch that was just released (the last
+            # motion's, before the grasp moved the arm on its own): this tick the active
+            # arm holds its command, and the pull guide starts from it, not from there.
+            T_active = self.controllers[self.active_arm].T_world_cmd.copy()
         for name in self.arm_names:
             if self._grasp is not None and name == self._grasp.arm:
                 targets[name] = (self._grasp.target(c.pregrasp_distance), now)
