@@ -114,3 +114,25 @@ def test_demo_record_where_no_file_can_be_made_is_refused_before_the_session(mon
         and "cannot create a file in '/proc'" in flat
         and "unsnap_episode" in flat
     )
+
+
+def test_demo_on_a_missing_assembly_file_names_it():
+    r = runner.invoke(app, ["demo", "--headless", "--assembly", "no/such/unit.yaml"])
+    assert r.exit_code == 2
+    assert "no such assembly file" in r.output and "unit.yaml" in r.output
+
+
+def test_demo_refuses_an_assembly_that_does_not_fit_before_the_session(tmp_path):
+    """A cover of 20 kg: the arm's payload and the mount's rating are named, by part."""
+    from unsnap.assembly.builtin import builtin_path
+
+    text = builtin_path().read_text()
+    assert text.count("mass: 1.5\n") == 1
+    path = tmp_path / "heavy_cover.yaml"
+    path.write_text(text.replace("mass: 1.5\n", "mass: 20.0\n"))
+    r = runner.invoke(app, ["demo", "--headless", "--assembly", str(path)])
+    assert r.exit_code == 2, r.output
+    out = " ".join(r.output.split())
+    assert "heavy_cover.yaml" in out and "does not fit the cell" in out
+    assert "front_cover: 20.0 kg" in out and "payload of 14 kg" in out
+    assert "SUCCESS" not in out and "FAILED" not in out  # no session ran
