@@ -57,7 +57,6 @@ def test_the_memory_is_bounded(arm) -> None:
     assert len(reachability._CACHE) == reachability.CACHE_SIZE
 
 
-
 def test_a_reach_a_joint_limit_stops_is_not_followed(arm) -> None:
     """The IK converges to both ends of a sweep past the base column, but a hand's
     straight reach from one to the other (the tool's orientation kept) takes the wrist
