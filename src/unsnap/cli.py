@@ -105,7 +105,10 @@ def demo(
     ),
     port: int = typer.Option(8080, min=1, max=65535, help="Viewer port (loopback)."),
     linger: float = typer.Option(
-        5.0, min=0.0, help="Keep the viewer up this long after the end, in seconds."
+        5.0,
+        min=0.0,
+        help="Keep the viewer up this long after the end, in seconds (a Reset in the page "
+        "meanwhile starts the session again).",
     ),
     assembly: Path | None = typer.Option(
         None,
@@ -126,8 +129,6 @@ def demo(
     Example: unsnap demo --headless --assembly examples/assemblies/junction_box.yaml
     Example: unsnap demo --headless --record runs/demo0 --camera-rate 10
     """
-    import time
-
     from unsnap.assembly.builtin import load_assembly_or_builtin
     from unsnap.errors import ConfigError, UnsnapError, check_output_file
     from unsnap.experiments.methods import resolve_methods
@@ -153,17 +154,29 @@ def demo(
     except UnsnapError as e:
         print_error(console, e)
         raise typer.Exit(2) from None
-    viewer = None
+    viewer = bridge = None
     if not headless:
+        from unsnap.teleop.session import Session
         from unsnap.viz.session_viewer import SessionViewer
         from unsnap.viz.sources import hooks_from_assembly
         from unsnap.viz.viewer import Viewer
+
+        def again() -> Session:
+            # Reset: the same cell, method and seed again (the same run as the command
+            # line's, so a slider change can be compared with the run without it).
+            return build_session(
+                spec.session_config(timeout=timeout), seed=seed, assembly=asm, record=False
+            )
 
         viewer = Viewer(
             session.cell.model, hooks=hooks_from_assembly(asm), translucent=(asm.target,), port=port
         )
         console.print(f"viewer: [bold]{viewer.url}[/]")
-        SessionViewer(session, viewer).attach()
+        # A recording is one episode: no Reset while one runs.
+        bridge = SessionViewer(
+            session, viewer, pausable=True, rebuild=again if record is None else None
+        )
+        bridge.attach()
     console.print(
         f"[bold]unsnap demo[/]: {asm.name}, method {cfg.method}, seed {seed}; "
         f"{len(session.affordances[cfg.fixation_part].quality)} {cfg.fixation_part} and "
@@ -180,9 +193,15 @@ def demo(
                 )
 
         session.recorder.on_flush.append(on_first_chunk)
-    result = session.run()
+    if bridge is None:
+        result = session.run()
+    else:  # Reset goes on with a new session: report the last one
+        session, result = bridge.run(linger=linger)
     if record is not None and session.recorder is not None:
-        path = session.recorder.save(record, {**session.record_meta(), **result.summary()})
+        meta = {**session.record_meta(), **result.summary()}
+        if bridge is not None:
+            meta["impedance_changes"] = [c.as_dict() for c in bridge.impedance_changes]
+        path = session.recorder.save(record, meta)
         console.print(f"episode written to {path}")
     t = Table(
         title=f"{cfg.method}: {'SUCCESS' if result.success else 'FAILED'} after {result.duration:.2f} s simulated "
@@ -216,8 +235,7 @@ def demo(
             f"{cfg.fixation_part} pose deviation, max [m + rad]", f"{result.deviation.max():.4f}"
         )
     console.print(m)
-    if viewer is not None:
-        time.sleep(linger)
+    if viewer is not None:  # it lingered in bridge.run, open to a Reset
         viewer.close()
     raise typer.Exit(0 if result.success else 1)
 

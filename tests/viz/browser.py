@@ -2,8 +2,11 @@
 
 from __future__ import annotations
 
+import contextlib
 import os
+from collections.abc import Iterator
 from pathlib import Path
+from typing import Any
 
 import pytest
 
@@ -31,3 +34,21 @@ def artifacts(tmp_path: Path) -> Path:
     out = Path(os.environ.get("UNSNAP_TEST_ARTIFACTS", tmp_path)) / "viz"
     out.mkdir(parents=True, exist_ok=True)
     return out
+
+
+@contextlib.contextmanager
+def viewer_page(url: str | None, *, width: int = 900, height: int = 600) -> Iterator[Any]:
+    """A chromium page on the viewer at `url`, its 3D canvas there; closed on exit."""
+    sync_api = pytest.importorskip("playwright.sync_api")
+    assert url is not None, "the viewer serves no page (headless)"
+    with sync_api.sync_playwright() as p:
+        browser = p.chromium.launch(
+            executable_path=str(CHROMIUM), headless=True, args=CHROMIUM_FLAGS
+        )
+        try:
+            page = browser.new_page(viewport={"width": width, "height": height})
+            page.goto(url)
+            page.wait_for_selector("canvas", timeout=60_000)
+            yield page
+        finally:
+            browser.close()

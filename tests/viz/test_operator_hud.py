@@ -82,7 +82,7 @@ def test_hud_shows_phase_forces_and_warnings() -> None:
     v.update(ViewerFrame(t=3.25, phase="pull", arms=(left,), active_arm="left",
                          warnings=("hand lost",)))  # fmt: skip
     assert "pull" in gui["hud/phase"].props["content"]
-    assert "t = 3.2 s" in gui["hud/phase"].props["content"]
+    assert "t = 3.25 s" in gui["hud/phase"].props["content"]
     assert "active arm **left**" in gui["hud/phase"].props["content"]
     text = gui["hud/left/text"].props["content"]
     assert "HYBRID" in text and "|F| 50.0 / 100 N" in text and "21 mm" in text

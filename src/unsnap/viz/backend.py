@@ -11,7 +11,7 @@ Colours are RGB tuples of ints in [0, 255].
 from __future__ import annotations
 
 import contextlib
-from collections.abc import Callable
+from collections.abc import Callable, Sequence
 from typing import Any, Protocol
 
 import numpy as np
@@ -140,6 +140,22 @@ class GuiBackend(Protocol):
 
     def set(self, key: str, **props: Any) -> None:
         """Change widget properties: content (markdown), value, color, image, visible."""
+        ...
+
+    def show_modal(
+        self,
+        key: str,
+        title: str,
+        content: str,
+        *,
+        buttons: Sequence[tuple[str, Callable[[], None]]] = (),
+    ) -> None:
+        """A window over the page (every client) with `title`, markdown `content` and one
+        button per (label, on_click); replaces an open one of the same key."""
+        ...
+
+    def close_modal(self, key: str) -> None:
+        """Close the window `key`; unknown or closed keys are ignored."""
         ...
 
     def value(self, key: str) -> Any: ...

@@ -98,6 +98,7 @@ def view(
         port=port,
         max_candidates_shown=max_candidates,
     )
+    viewer.controls.show(())  # no session: nothing to pause, stop, reset or tune
     try:
         frame = ViewerFrame(
             phase=f"view: {asm.name}", bodies=bodies, grasps=grasps, directions=directions
@@ -109,7 +110,7 @@ def view(
         console.print(f"[bold]unsnap view[/] {asm.name}: open {viewer.url}")
         end = time.monotonic() + seconds if seconds > 0 else float("inf")
         while time.monotonic() < end:
-            viewer.commands.drain()  # no session: the controls do nothing here
+            viewer.commands.drain()
             time.sleep(min(0.1, max(0.0, end - time.monotonic())))
     except KeyboardInterrupt:
         pass

@@ -1,10 +1,11 @@
 """Operator controls in the GUI panel, turned into commands on a thread-safe queue.
 
-Buttons: start, pause, e-stop, reset; a dropdown for the active arm; sliders for the
-impedance (admittance) parameters. GUI callbacks run in the web server's threads and only
-enqueue; the session drains `CommandQueue` at its own pace (never blocked by the viewer).
-An e-stop also sets `CommandQueue.estop`, an event the control loop can poll in
-nanoseconds.
+Buttons: resume (start), pause, e-stop, reset; a dropdown for the active arm; sliders for
+the impedance (admittance) parameters. GUI callbacks run in the web server's threads and
+only enqueue; the session drains `CommandQueue` at its own pace (never blocked by the
+viewer). An e-stop also sets `CommandQueue.estop`, an event the control loop can poll in
+nanoseconds. Every control is built, and `Controls.show` keeps visible only those that
+the driver behind the page handles (a control that cannot work is not shown).
 """
 
 from __future__ import annotations
@@ -90,6 +91,22 @@ class SetImpedance:
 
 Command = Start | Pause | EStop | Reset | SwitchArm | SetImpedance
 
+# Control groups for `Controls.show`.
+PAUSE, ESTOP, RESET, ARM, IMPEDANCE = "pause", "estop", "reset", "arm", "impedance"
+ALL_CONTROLS = (PAUSE, ESTOP, RESET, ARM, IMPEDANCE)
+IMPEDANCE_NOTE = "impedance/note"
+ENDED = "controls/ended"  # the end-of-session window
+ENDED_TITLE = "Session ended"
+
+
+def ended_text(result: str, *, can_reset: bool) -> str:
+    again = " Reset runs the session again." if can_reset else ""
+    return (
+        f"**{result}**\n\nThe session is over: the arms hold where they stopped.{again} "
+        "When the viewer stops, this page loses its connection: the panel then says "
+        '"Connecting..." and the controls are greyed out.'
+    )
+
 
 class CommandQueue:
     """Commands from the operator, first in first out, safe from any thread.
@@ -132,15 +149,46 @@ class CommandQueue:
         self._subscribers.append(fn)
 
 
-# Slider ranges: (key, label, low, high, step)
-IMPEDANCE_SLIDERS: tuple[tuple[str, str, float, float, float], ...] = (
-    ("mass", "M [kg]", 1.0, 50.0, 0.5),
-    ("stiffness", "K [N/m]", 100.0, 5000.0, 50.0),
-    ("damping_ratio", "ζ", 0.3, 3.0, 0.05),
-    ("rot_inertia", "M rot [kg m²]", 0.1, 5.0, 0.05),
-    ("rot_stiffness", "K rot [N m/rad]", 5.0, 200.0, 1.0),
-    ("rot_damping_ratio", "ζ rot", 0.3, 3.0, 0.05),
+# The range an operator may set, per parameter: (low, high). Translation: the range
+# tests/control/test_closed_loop_stability.py documents as stable in the closed loop with
+# the production safety limits (K 1000-5000 N/m, zeta 0.7-3, M 3-30 kg). Rotation: that
+# test found no boundary down to 0.001 kg m^2 at zeta 0.7 and 1; the bounds here keep
+# within a factor 10 of the default rotational inertia and 4 of its stiffness.
+IMPEDANCE_RANGE: dict[str, tuple[float, float]] = {
+    "mass": (3.0, 30.0),
+    "stiffness": (1000.0, 5000.0),
+    "damping_ratio": (0.7, 3.0),
+    "rot_inertia": (0.1, 5.0),
+    "rot_stiffness": (12.5, 200.0),
+    "rot_damping_ratio": (0.7, 3.0),
+}
+
+# Sliders: (key, label, low, high, step); low/high are IMPEDANCE_RANGE's.
+IMPEDANCE_SLIDERS: tuple[tuple[str, str, float, float, float], ...] = tuple(
+    (key, label, *IMPEDANCE_RANGE[key], step)
+    for key, label, step in (
+        ("mass", "M [kg]", 0.5),
+        ("stiffness", "K [N/m]", 50.0),
+        ("damping_ratio", "ζ", 0.05),
+        ("rot_inertia", "M rot [kg m²]", 0.05),
+        ("rot_stiffness", "K rot [N m/rad]", 0.5),
+        ("rot_damping_ratio", "ζ rot", 0.05),
+    )
 )
+
+
+def clamp_impedance(params: ImpedanceParams) -> tuple[ImpedanceParams, tuple[str, ...]]:
+    """`params` with every value outside `IMPEDANCE_RANGE` moved to the nearest bound, and
+    one note per value moved (what was asked, what is applied instead)."""
+    notes = []
+    out = {}
+    for key, (low, high) in IMPEDANCE_RANGE.items():
+        v = float(getattr(params, key))
+        c = min(high, max(low, v))
+        if c != v:
+            notes.append(f"{key} {v:g} is outside {low:g}-{high:g}: {c:g} applied instead")
+        out[key] = c
+    return ImpedanceParams(**out), tuple(notes)
 
 
 class Controls:
@@ -160,11 +208,14 @@ class Controls:
         self.arms = tuple(arms)
         self.impedance = impedance or ImpedanceParams()
         self._lock = threading.Lock()
-        self._syncing = False
+        # Set while this thread moves a widget itself: viser calls the update callback
+        # synchronously on assignment, and that must not become an operator command (a
+        # thread-local flag: an operator's change in a server thread meanwhile still counts).
+        self._sync = threading.local()
         self._shown_arm = active_arm if active_arm in self.arms else (arms[0] if arms else None)
         put = commands.put
         with gui.folder("Controls"):
-            gui.add_button("controls/start", "Start", on_click=lambda: put(Start()), color="green")
+            gui.add_button("controls/start", "Resume", on_click=lambda: put(Start()), color="green")
             gui.add_button("controls/pause", "Pause", on_click=lambda: put(Pause()))
             gui.add_button("controls/estop", "E-STOP", on_click=lambda: put(EStop()), color="red")
             gui.add_button("controls/reset", "Reset", on_click=lambda: put(Reset()))
@@ -188,24 +239,102 @@ class Controls:
                     value=value,
                     on_change=self._impedance_setter(key),
                 )
+            gui.add_markdown(IMPEDANCE_NOTE, "")
+        self.shown: tuple[str, ...] = ALL_CONTROLS
+        self._paused_shown: bool | None = None  # what show_paused last showed
+        self._ended: str | None = None  # the result the end window shows
+
+    def _keys(self, group: str) -> tuple[str, ...]:
+        if group == PAUSE:
+            return ("controls/start", "controls/pause")
+        if group == ARM:
+            return ("controls/arm",) if self.arms else ()
+        if group == IMPEDANCE:
+            return (*(f"impedance/{k}" for k, *_ in IMPEDANCE_SLIDERS), IMPEDANCE_NOTE)
+        return (f"controls/{group}",)
+
+    def show(self, groups: Sequence[str]) -> None:
+        """Keep visible only the control groups `groups` (of `ALL_CONTROLS`); the others
+        are hidden. Pause shows as Pause (running); see `show_paused`."""
+        unknown = set(groups) - set(ALL_CONTROLS)
+        if unknown:
+            raise ValueError(f"unknown controls {sorted(unknown)}; known: {ALL_CONTROLS}")
+        self.shown = tuple(g for g in ALL_CONTROLS if g in groups)
+        for g in ALL_CONTROLS:
+            for key in self._keys(g):
+                self.gui.set(key, visible=g in self.shown)
+        self._paused_shown = None
+        self._ended = None
+        self.gui.close_modal(ENDED)
+        if PAUSE in self.shown:
+            self.show_paused(False)
+
+    def show_paused(self, paused: bool | None) -> None:
+        """Show Resume while paused, Pause while running, neither with None (ended)."""
+        if PAUSE not in self.shown or paused is self._paused_shown:
+            return
+        self.gui.set("controls/pause", visible=paused is False)
+        self.gui.set("controls/start", visible=paused is True)
+        self._paused_shown = paused
+
+    def show_ended(self, result: str | None) -> None:
+        """Open the end-of-session window over the page with `result` (with Reset where it
+        is shown, and Close) and hide E-STOP and the sliders; None closes it and shows them
+        again (a new session runs)."""
+        if result == self._ended:
+            return
+        self._ended = result
+        # An ended session has nothing to stop or tune: only Reset stays (where shown).
+        for g in (ESTOP, IMPEDANCE):
+            for key in self._keys(g):
+                self.gui.set(key, visible=g in self.shown and result is None)
+        if result is None:
+            self.gui.close_modal(ENDED)
+            return
+        buttons: list[tuple[str, Callable[[], None]]] = []
+        if RESET in self.shown:
+            buttons.append(("Reset", lambda: self.commands.put(Reset())))
+        buttons.append(("Close", lambda: self.gui.close_modal(ENDED)))
+        self.gui.show_modal(
+            ENDED, ENDED_TITLE, ended_text(result, can_reset=RESET in self.shown), buttons=buttons
+        )
+
+    def show_impedance(self, params: ImpedanceParams, note: str = "") -> None:
+        """Move the sliders to `params` (what the controller runs), without sending a
+        command, and show `note` under them."""
+        with self._lock:
+            self.impedance = params
+        self._sync.on = True
+        try:
+            for key, *_ in IMPEDANCE_SLIDERS:
+                self.gui.set(f"impedance/{key}", value=float(getattr(params, key)))
+        finally:
+            self._sync.on = False
+        self.gui.set(IMPEDANCE_NOTE, content=note)
 
     def _on_arm(self, arm: str) -> None:
         if not self._syncing:
             self.commands.put(SwitchArm(arm))
 
+    @property
+    def _syncing(self) -> bool:
+        return bool(getattr(self._sync, "on", False))
+
     def show_active_arm(self, arm: str | None) -> None:
         """Make the dropdown show the session's active arm, without sending a command."""
         if arm is None or arm not in self.arms or arm == self._shown_arm:
             return
-        self._syncing = True  # viser calls the update callback synchronously on assignment
+        self._sync.on = True
         try:
             self.gui.set("controls/arm", value=arm)
         finally:
-            self._syncing = False
+            self._sync.on = False
         self._shown_arm = arm
 
     def _impedance_setter(self, key: str) -> Callable[[float], None]:
         def on_change(value: float) -> None:
+            if self._syncing:  # the session moved the slider (show_impedance)
+                return
             with self._lock:  # two sliders moved at once must not lose either change
                 self.impedance = replace(self.impedance, **{key: float(value)})
                 params = self.impedance

@@ -235,7 +235,11 @@ class ViewerFrame:
     active_arm: the arm the operator drives; hand, camera: operator input (None = none);
     grasps: candidate sets (one per part/arm); directions: disassembly arrows;
     hooks_engaged: mate name -> still engaged (released hooks are drawn faded);
-    warnings: messages shown in the HUD (monitors, stale input, limits).
+    warnings: messages shown in the HUD (monitors, stale input, limits); notes: information
+    the HUD shows without a warning sign (how many candidates are in reach, gain changes);
+    paused: the session is paused; result: the outcome once the session has ended
+    ("SUCCESS ..." or "FAILED: <reason>"), None while it runs (the HUD's banner and the
+    end-of-session overlay show it).
     """
 
     t: float = 0.0
@@ -249,3 +253,6 @@ class ViewerFrame:
     directions: tuple[DirectionView, ...] = ()
     hooks_engaged: dict[str, bool] = field(default_factory=dict)
     warnings: tuple[str, ...] = ()
+    notes: tuple[str, ...] = ()
+    paused: bool = False
+    result: str | None = None

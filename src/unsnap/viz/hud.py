@@ -1,8 +1,10 @@
-"""Heads-up display in the GUI panel: session phase and time, the active arm, wrist force and
-torque gauges against the mount's limits, and warnings.
+"""Heads-up display in the GUI panel: the result banner once the session has ended, session
+phase and time (and whether it is paused), the active arm, wrist force and torque gauges
+against the mount's limits, warnings and notes (the end-of-session window is the
+controls', `controls.Controls.show_ended`).
 
-Widgets: "hud/phase", "hud/<arm>/text", "hud/<arm>/force", "hud/<arm>/torque",
-"hud/warnings". A widget is re-sent only when what it shows changed.
+Widgets: "hud/result", "hud/phase", "hud/<arm>/text", "hud/<arm>/force", "hud/<arm>/torque",
+"hud/warnings", "hud/notes". A widget is re-sent only when what it shows changed.
 """
 
 from __future__ import annotations
@@ -16,6 +18,8 @@ from unsnap.viz.frame import ArmStatus, ViewerFrame
 
 PHASE = "hud/phase"
 WARNINGS = "hud/warnings"
+NOTES = "hud/notes"
+RESULT = "hud/result"
 
 
 def gauge(value: float, limit: float) -> tuple[float, str]:
@@ -35,7 +39,22 @@ def gauge(value: float, limit: float) -> tuple[float, str]:
 
 def phase_text(frame: ViewerFrame) -> str:
     arm = f" · active arm **{frame.active_arm}**" if frame.active_arm else ""
-    return f"**Phase:** `{frame.phase}`  \nt = {frame.t:.1f} s{arm}"
+    paused = " · **PAUSED**" if frame.paused else ""
+    return f"**Phase:** `{frame.phase}`  \nt = {frame.t:.2f} s{paused}{arm}"
+
+
+def result_text(result: str) -> str:
+    """The banner: a tick for success, a cross for anything else."""
+    mark = "✔" if result.startswith("SUCCESS") else "✘"  # in DejaVu: no emoji font needed
+    return f"### {mark} {result}"
+
+
+def ended_text(result: str) -> str:
+    return (
+        f"**{result}**\n\nThe session is over: the arms hold where they stopped. When the "
+        "viewer stops, this page loses its connection (the panel then says "
+        '"Connecting..."); reload it once a new run serves again.'
+    )
 
 
 def arm_text(a: ArmStatus) -> str:
@@ -53,6 +72,10 @@ def warnings_text(warnings: Sequence[str]) -> str:
     return "\n".join(f"- ⚠ {w}" for w in warnings)
 
 
+def notes_text(notes: Sequence[str]) -> str:
+    return "\n".join(f"- {n}" for n in notes)
+
+
 class Hud:
     """The HUD widgets for the arms `arms` (fixed at start; unknown arms are ignored)."""
 
@@ -61,12 +84,15 @@ class Hud:
         self.arms = tuple(arms)
         self._sent: dict[tuple[str, str], Any] = {}
         with gui.folder("Status"):
+            gui.add_markdown(RESULT, "")
+            gui.set(RESULT, visible=False)
             gui.add_markdown(PHASE, "**Phase:** `idle`")
             for arm in self.arms:
                 gui.add_markdown(f"hud/{arm}/text", f"**{arm}**")
                 gui.add_progress(f"hud/{arm}/force", 0.0, color=style.GAUGE_OK)
                 gui.add_progress(f"hud/{arm}/torque", 0.0, color=style.GAUGE_OK)
             gui.add_markdown(WARNINGS, "no warnings")
+            gui.add_markdown(NOTES, "")
 
     def _set(self, key: str, prop: str, value: Any) -> None:
         if self._sent.get((key, prop)) != value:
@@ -87,3 +113,7 @@ class Hud:
                 self._set(f"hud/{a.name}/{kind}", "value", pct)
                 self._set(f"hud/{a.name}/{kind}", "color", color)
         self._set(WARNINGS, "content", warnings_text(frame.warnings))
+        self._set(NOTES, "content", notes_text(frame.notes))
+        if frame.result is not None:
+            self._set(RESULT, "content", result_text(frame.result))
+        self._set(RESULT, "visible", frame.result is not None)

@@ -4,7 +4,7 @@ browser. Tests inspect them and play the operator with `MemoryGui.click` / `chan
 from __future__ import annotations
 
 import contextlib
-from collections.abc import Callable, Iterator
+from collections.abc import Callable, Iterator, Sequence
 from dataclasses import dataclass, field
 from typing import Any
 
@@ -223,6 +223,8 @@ class MemoryGui:
 
     def __init__(self) -> None:
         self.widgets: dict[str, Widget] = {}
+        self.modals: dict[str, tuple[str, str]] = {}  # key -> (title, content) while open
+        self.modal_buttons: dict[str, dict[str, Callable[[], None]]] = {}
         self._folders: list[str] = []
 
     def __getitem__(self, key: str) -> Widget:
@@ -306,3 +308,26 @@ class MemoryGui:
 
     def value(self, key: str) -> Any:
         return self[key].props.get("value")
+
+    def show_modal(
+        self,
+        key: str,
+        title: str,
+        content: str,
+        *,
+        buttons: Sequence[tuple[str, Callable[[], None]]] = (),
+    ) -> None:
+        self.modals[key] = (title, content)
+        self.modal_buttons[key] = dict(buttons)
+
+    def close_modal(self, key: str) -> None:
+        self.modals.pop(key, None)
+        self.modal_buttons.pop(key, None)
+
+    def click_modal(self, key: str, label: str) -> None:
+        """Press the button `label` of the open window `key`."""
+        try:
+            fn = self.modal_buttons[key][label]
+        except KeyError:
+            raise SceneError(f"no button {label!r} in an open window {key!r}") from None
+        fn()

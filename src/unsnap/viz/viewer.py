@@ -177,6 +177,8 @@ class Viewer:
         self.operator.update(frame.hand, frame.camera, now)
         self.hud.update(frame)
         self.controls.show_active_arm(frame.active_arm)
+        self.controls.show_paused(None if frame.result is not None else frame.paused)
+        self.controls.show_ended(frame.result)
 
     def _run(self) -> None:
         next_t = time.monotonic()

@@ -7,7 +7,7 @@ property assignments (`handle.position = ...`), which viser turns into small mes
 from __future__ import annotations
 
 import contextlib
-from collections.abc import Callable, Iterator
+from collections.abc import Callable, Iterator, Sequence
 from typing import Any
 
 import numpy as np
@@ -200,6 +200,7 @@ class ViserGui:
     def __init__(self, server: Any) -> None:
         self._gui = server.gui
         self._handles: dict[str, Any] = {}
+        self._modals: dict[str, Any] = {}
 
     def _get(self, key: str) -> Any:
         try:
@@ -263,3 +264,25 @@ class ViserGui:
 
     def value(self, key: str) -> Any:
         return self._get(key).value
+
+    def show_modal(
+        self,
+        key: str,
+        title: str,
+        content: str,
+        *,
+        buttons: Sequence[tuple[str, Callable[[], None]]] = (),
+    ) -> None:
+        self.close_modal(key)
+        modal = self._gui.add_modal(title)
+        with modal:
+            self._gui.add_markdown(content)
+            for label, on_click in buttons:
+                b = self._gui.add_button(label)
+                b.on_click(lambda _event, fn=on_click: fn())
+        self._modals[key] = modal
+
+    def close_modal(self, key: str) -> None:
+        modal = self._modals.pop(key, None)
+        if modal is not None:
+            modal.close()
