@@ -156,6 +156,7 @@ def demo(
         raise typer.Exit(2) from None
     viewer = bridge = None
     if not headless:
+        from unsnap.teleop.result import SessionResult
         from unsnap.teleop.session import Session
         from unsnap.viz.session_viewer import SessionViewer
         from unsnap.viz.sources import hooks_from_assembly
@@ -196,7 +197,15 @@ def demo(
     if bridge is None:
         result = session.run()
     else:  # Reset goes on with a new session: report the last one
-        session, result = bridge.run(linger=linger)
+
+        def ended(s: Session, r: SessionResult) -> None:
+            again = ", or Reset there to run it again" if bridge.rebuild is not None else ""
+            console.print(
+                f"session ended: {'SUCCESS' if r.success else 'FAILED'} after {r.duration:.2f} s "
+                f"simulated; the viewer stays up {linger:g} s{again}"
+            )
+
+        session, result = bridge.run(linger=linger, on_end=ended)
     if record is not None and session.recorder is not None:
         meta = {**session.record_meta(), **result.summary()}
         if bridge is not None:

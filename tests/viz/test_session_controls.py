@@ -194,7 +194,9 @@ def test_reset_starts_a_new_session_and_the_end_shows_the_banner() -> None:
     gui.change("impedance/stiffness", 1500.0)
     first.tick()
     gui.click("controls/reset")
-    session, result = bridge.run(linger=0.0)
+    ended: list[Session] = []
+    session, result = bridge.run(linger=0.0, on_end=lambda s, r: ended.append(s))
+    assert ended == [session]  # the reset session did not end by itself
     assert first.phase is Phase.FAILED and first.log.transitions[-1].note == RESET_NOTE
     assert made and session is made[0] and bridge.session is session
     assert session.seed == first.seed  # the same run again

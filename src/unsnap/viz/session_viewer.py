@@ -276,9 +276,15 @@ class SessionViewer:
 
     # ------------------------------------------------------------ running
 
-    def run(self, *, linger: float = 0.0) -> tuple[Session, SessionResult]:
+    def run(
+        self,
+        *,
+        linger: float = 0.0,
+        on_end: Callable[[Session, SessionResult], None] | None = None,
+    ) -> tuple[Session, SessionResult]:
         """Run the session to its end; a Reset (before the end, or within `linger` [s] of
-        wall time after it) goes on with a new session. Returns the last session and its
+        wall time after it) goes on with a new session. `on_end(session, result)` is called
+        when a session ends by itself, before the linger. Returns the last session and its
         result (wall time without the pauses)."""
         while True:
             paused0 = self.paused_seconds
@@ -287,6 +293,8 @@ class SessionViewer:
                 result, wall_time=max(result.wall_time - (self.paused_seconds - paused0), 0.0)
             )
             self.viewer.submit(self.frame())
+            if not self.reset_requested and on_end is not None:
+                on_end(self.session, result)
             if not self.reset_requested:
                 end = time.monotonic() + linger
                 while not self.reset_requested and (left := end - time.monotonic()) > 0:
