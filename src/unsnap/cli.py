@@ -83,7 +83,8 @@ def demo(
     headless: bool = typer.Option(False, "--headless", help="Run without the browser viewer."),
     method: str = typer.Option(
         "proposed",
-        help="proposed (dual arm, hybrid), comparison (single arm, hybrid) or baseline (single arm, position).",
+        help="proposed (dual arm, hybrid), comparison (single arm, hybrid), baseline (single "
+        "arm, position) or autotune (proposed with the impedance tuner).",
     ),
     seed: int = typer.Option(
         0, min=0, help="Seed of the simulated operator and the sensor noise (0 or more)."

@@ -204,8 +204,8 @@ def teleop(
     ),
     method: str = typer.Option(
         "proposed",
-        help="proposed (dual arm, hybrid), comparison (single arm, hybrid) or baseline "
-        "(single arm, position).",
+        help="proposed (dual arm, hybrid), comparison (single arm, hybrid), baseline "
+        "(single arm, position) or autotune (proposed with the impedance tuner).",
     ),
     headless: bool = typer.Option(
         False, "--headless", help="Run without the browser viewer (required on hardware)."
