@@ -67,13 +67,7 @@ ALLOWED: dict[str, set[str]] = {
 CONTRACT = {"unsnap.robots", "unsnap.robots.base"}
 
 # (importing module, imported module): why it is still allowed.
-KNOWN: dict[tuple[str, str], str] = {
-    # The assembly generator keeps a draw only if its hooks release within the session's
-    # grip and mount budget: a tool above the session, filed under assembly/. Moving it
-    # (to experiments/, say) waits for the work on generated assemblies now in progress.
-    ("unsnap.assembly.generate", "unsnap.affordance.snapfit"): "checks draws with the mechanics",
-    ("unsnap.assembly.generate", "unsnap.teleop.session_config"): "reads the session's budget",
-}
+KNOWN: dict[tuple[str, str], str] = {}
 # Circles (their modules) still allowed, with the reason.
 KNOWN_CIRCLES: dict[frozenset[str], str] = {}
 

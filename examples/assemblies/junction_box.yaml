@@ -27,7 +27,7 @@
 #   and 1 released them (the damping acts as an applied force, outside MuJoCo's implicit
 #   integration).
 # - Hooks: one on each of the four skirts, L = 12 mm, h = 2 mm, b = 8 mm, undercut 1.0 mm,
-#   entry 30 deg, return 40 deg (E: inside the ranges of unsnap.assembly.generate, whose
+#   entry 30 deg, return 40 deg (E: inside the ranges of unsnap.experiments.generate, whose
 #   sources are listed there); root springs as the generator's, k_r for a deflection
 #   magnification Q = 1.5 (Suri et al. 2000's flexible base; E).
 # - PP: E, permissible strain and friction from the materials table (materials.py).

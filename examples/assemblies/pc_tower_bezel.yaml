@@ -12,7 +12,7 @@
 #   its way to the lip); the chassis drawn as a 2.5 mm shell (its steel sheet is thinner, ~0.8 mm,
 #   E; the box decomposition merges cuts closer than 0.5 mm, and the walls only carry the
 #   windows).
-# - Hooks (E, inside the ranges of unsnap.assembly.generate, whose sources are listed
+# - Hooks (E, inside the ranges of unsnap.experiments.generate, whose sources are listed
 #   there; root springs as the generator's, k_r for a deflection magnification Q = 1.5, after
 #   Suri et al. 2000's flexible base):
 #   side tabs L = 12 mm, h = 2 mm, b = 6 mm, undercut 0.8 mm, entry 30, return 35 deg;

@@ -12,7 +12,7 @@
 #   by the fixation gripper's first finger contact (measured: junction_box.yaml).
 # - Walls 2.5 mm, ABS body and door (E: typical of moulded housings of this size).
 # - Hooks: one side tab on each side skirt, L = 12 mm, h = 2 mm, b = 8 mm, undercut
-#   0.8 mm, entry 30 deg, return 35 deg (E: inside the ranges of unsnap.assembly.generate,
+#   0.8 mm, entry 30 deg, return 35 deg (E: inside the ranges of unsnap.experiments.generate,
 #   whose sources are listed there); root springs as the generator's, k_r for a deflection
 #   magnification Q = 1.5 (Suri et al. 2000's flexible base; E).
 # - ABS: E, permissible strain and friction from the materials table (materials.py).

@@ -13,7 +13,7 @@ import pytest
 
 from unsnap.affordance.directions import estimate_directions, resolve_lateral_modes
 from unsnap.assembly import load_assembly
-from unsnap.assembly.generate import release_force_budget
+from unsnap.experiments.generate import release_force_budget
 
 EXAMPLES = Path(__file__).resolve().parents[2] / "examples" / "assemblies"
 

@@ -11,7 +11,6 @@ import pytest
 import typer
 from typer.testing import CliRunner
 
-from unsnap.assembly.generate import write_generated
 from unsnap.errors import ConfigError
 from unsnap.experiments.assemblies import (
     RELEASE_TOLERANCE,
@@ -20,6 +19,7 @@ from unsnap.experiments.assemblies import (
     summarise_assemblies,
 )
 from unsnap.experiments.cli import experiment
+from unsnap.experiments.generate import write_generated
 from unsnap.experiments.methods import PROPOSED
 from unsnap.experiments.trial import TrialRecord, TrialSpec, _error_record
 

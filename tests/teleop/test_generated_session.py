@@ -9,8 +9,8 @@ import math
 
 import pytest
 
-from unsnap.assembly.generate import write_generated
 from unsnap.assembly.loader import load_assembly
+from unsnap.experiments.generate import write_generated
 from unsnap.experiments.methods import PROPOSED
 from unsnap.teleop.build import build_session
 from unsnap.teleop.phases import Phase

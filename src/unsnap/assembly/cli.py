@@ -40,12 +40,12 @@ def generate(
 ) -> None:
     """Write a random but valid cover-on-housing snap-fit assembly (housing and cover sizes,
     number and placement of hooks, beams, angles, material, which side releases first),
-    drawn from the documented ranges in unsnap.assembly.generate. The same seed writes the
+    drawn from the documented ranges in unsnap.experiments.generate. The same seed writes the
     same bytes; every file loads, and its hooks release within the gripper's budget.
 
     Example: unsnap assembly generate --seed 3 --out cover_3.yaml
     """
-    from unsnap.assembly.generate import write_generated
+    from unsnap.experiments.generate import write_generated
 
     err = Console(stderr=True)
     try:

@@ -10,7 +10,10 @@ from typer.testing import CliRunner
 
 from unsnap.affordance.snapfit import SnapFitMechanics
 from unsnap.assembly import load_assembly
-from unsnap.assembly.generate import (
+from unsnap.assembly.materials import MATERIALS
+from unsnap.cli import _mount_subapps, app
+from unsnap.errors import ConfigError
+from unsnap.experiments.generate import (
     MATERIAL_CHOICES,
     RANGES,
     generate_assembly,
@@ -18,9 +21,6 @@ from unsnap.assembly.generate import (
     straight_pull_estimate,
     write_generated,
 )
-from unsnap.assembly.materials import MATERIALS
-from unsnap.cli import _mount_subapps, app
-from unsnap.errors import ConfigError
 from unsnap.models.hande import HandEGeometry
 from unsnap.teleop.session_config import SessionConfig
 
