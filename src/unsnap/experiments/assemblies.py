@@ -4,7 +4,6 @@ in the simulation next to the affordance's prediction)."""
 
 from __future__ import annotations
 
-import csv
 import glob
 import json
 import math
@@ -14,6 +13,7 @@ from typing import Any
 
 from unsnap.errors import ConfigError
 from unsnap.experiments.metrics import mean_sd
+from unsnap.experiments.report import json_safe, write_csv
 from unsnap.experiments.trial import TrialRecord
 
 RELEASE_TOLERANCE = 0.10
@@ -148,21 +148,18 @@ def write_assemblies(out: Path, rows: Sequence[dict[str, Any]]) -> list[Path]:
     md = out / "assemblies.md"
     md.write_text(assemblies_markdown(rows))
     js = out / "assemblies.json"
-    clean = [
-        {k: (None if isinstance(v, float) and not math.isfinite(v) else v) for k, v in r.items()}
-        for r in rows
-    ]
-    js.write_text(json.dumps({"assemblies": clean, "overall": overall(rows)}, indent=1))
+    js.write_text(
+        json.dumps(json_safe({"assemblies": list(rows), "overall": overall(rows)}), indent=1)
+    )
     cs = out / "assemblies.csv"
-    with cs.open("w", newline="") as f:
-        keys = [k for k in clean[0] if k not in ("failures", "errors")] if clean else []
-        w = csv.DictWriter(f, fieldnames=[*keys, "failures"])
-        w.writeheader()
-        for r in clean:
-            w.writerow(
-                {
-                    **{k: ("" if r[k] is None else r[k]) for k in keys},
-                    "failures": "; ".join(f"{k} {v}" for k, v in (r["failures"] or {}).items()),
-                }
-            )
+    write_csv(
+        cs,
+        [
+            {
+                **{k: v for k, v in r.items() if k not in ("failures", "errors")},
+                "failures": "; ".join(f"{k} {v}" for k, v in r["failures"].items()),
+            }
+            for r in rows
+        ],
+    )
     return [md, cs, js]

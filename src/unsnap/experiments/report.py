@@ -96,14 +96,14 @@ def summarise(
     return out
 
 
-def _clean(v: Any) -> Any:
+def json_safe(v: Any) -> Any:
     """JSON-safe: NaN and infinities become null."""
     if isinstance(v, float):
         return v if math.isfinite(v) else None
     if isinstance(v, dict):
-        return {k: _clean(x) for k, x in v.items()}
+        return {k: json_safe(x) for k, x in v.items()}
     if isinstance(v, list | tuple):
-        return [_clean(x) for x in v]
+        return [json_safe(x) for x in v]
     return v
 
 
@@ -288,7 +288,8 @@ def _summary_rows(summaries: Sequence[dict[str, Any]]) -> list[dict[str, Any]]:
     return rows
 
 
-def _write_csv(path: Path, rows: Sequence[dict[str, Any]]) -> None:
+def write_csv(path: Path, rows: Sequence[dict[str, Any]]) -> None:
+    """`rows` as CSV, the first row's keys as the header; NaN and infinities empty."""
     with path.open("w", newline="") as fh:
         if not rows:
             return
@@ -318,7 +319,7 @@ def write_tables(
     p = out / "results.json"
     p.write_text(
         json.dumps(
-            _clean(
+            json_safe(
                 {
                     "command": command,
                     "config": {**_config_dict(config), "workers": config.workers},
@@ -331,12 +332,12 @@ def write_tables(
     )
     paths.append(p)
     p = out / "results.csv"
-    _write_csv(p, [r.row() for r in records])
+    write_csv(p, [r.row() for r in records])
     paths.append(p)
     p = out / "summary.json"
     p.write_text(
         json.dumps(
-            _clean(
+            json_safe(
                 {
                     "command": command,
                     "config": _config_dict(config),
@@ -349,7 +350,7 @@ def write_tables(
     )
     paths.append(p)
     p = out / "summary.csv"
-    _write_csv(p, _summary_rows(summaries))
+    write_csv(p, _summary_rows(summaries))
     paths.append(p)
     p = out / "summary.md"
     p.write_text(summary_markdown(summaries, records, config, command))
