@@ -93,6 +93,19 @@ def _cyl_y(x: float, z: float, radius: float, y0: float, y1: float) -> trimesh.T
     return trimesh.creation.cylinder(radius=radius, segment=[[x, y0, z], [x, y1, z]], sections=72)
 
 
+def _box_and_wall(p: Mapping[str, Any]) -> tuple[float, float, float, float]:
+    """The shell's outer size (W, D, H) and wall thickness [m] of params `p`, checked: every
+    one positive, and the walls leave an inside."""
+    W, D, H = (_pos("size", v) for v in _vec("size", p["size"], 3))
+    wall = _pos("wall", p["wall"])
+    if 2 * wall >= min(W, D, H):
+        raise ConfigError(
+            f"wall {wall:g} m leaves no inside in a {W:g} x {D:g} x {H:g} m box",
+            field="generator.params.wall",
+        )
+    return W, D, H, wall
+
+
 def _clean(mesh: trimesh.Trimesh, what: str) -> trimesh.Trimesh:
     mesh.merge_vertices()
     if not mesh.is_watertight:
@@ -103,13 +116,7 @@ def _clean(mesh: trimesh.Trimesh, what: str) -> trimesh.Trimesh:
 def condenser_housing(params: Mapping[str, Any], ctx: GeneratorContext) -> trimesh.Trimesh:
     """The housing shell [m]; catches of `ctx` become windows through its walls."""
     p = _params(params, _HOUSING_DEFAULTS, "condenser_housing")
-    W, D, H = (_pos("size", v) for v in _vec("size", p["size"], 3))
-    wall = _pos("wall", p["wall"])
-    if 2 * wall >= min(W, D, H):
-        raise ConfigError(
-            f"wall {wall:g} m leaves no inside in a {W:g} x {D:g} x {H:g} m box",
-            field="generator.params.wall",
-        )
+    W, D, H, wall = _box_and_wall(p)
     fx, fz = _vec("fan_center_xz", p["fan_center_xz"], 2)
     fr = _pos("fan_radius", p["fan_radius"])
     hy, hz = _vec("handle_size_yz", p["handle_size_yz"], 2)

@@ -25,7 +25,7 @@ from typing import TYPE_CHECKING, Any
 
 import trimesh
 
-from unsnap.assembly.condenser import _aabb, _clean, _params, _pos, _vec
+from unsnap.assembly.condenser import _aabb, _box_and_wall, _clean, _params, _pos, _vec
 from unsnap.assembly.hook_geometry import catch_window, hook_solids
 from unsnap.errors import ConfigError, check_range
 
@@ -90,13 +90,7 @@ def _sides(v: Any) -> list[str]:
 def open_box(params: Mapping[str, Any], ctx: GeneratorContext) -> trimesh.Trimesh:
     """The box shell [m], open at y = -size[1] / 2; catches of `ctx` become windows."""
     p = _params(params, _BOX_DEFAULTS, "open_box")
-    W, D, H = (_pos("size", v) for v in _vec("size", p["size"], 3))
-    wall = _pos("wall", p["wall"])
-    if 2 * wall >= min(W, D, H):
-        raise ConfigError(
-            f"wall {wall:g} m leaves no inside in a {W:g} x {D:g} x {H:g} m box",
-            field="generator.params.wall",
-        )
+    W, D, H, wall = _box_and_wall(p)
     shell = trimesh.boolean.difference(
         [
             _aabb([-W / 2, -D / 2, 0], [W / 2, D / 2, H]),
