@@ -29,7 +29,7 @@ from unsnap.robots.sim.variation import (
 )
 from unsnap.teleop.affordances import part_affordances
 from unsnap.teleop.backend import SimBackend
-from unsnap.teleop.fit import check_fit, for_assembly
+from unsnap.teleop.fit import check_fit, for_assembly, pull_direction
 from unsnap.teleop.operator import OperatorConfig, SimulatedOperator
 from unsnap.teleop.recorder import EpisodeRecorder
 from unsnap.teleop.session import HookTruth, PartAffordance, Session
@@ -228,14 +228,10 @@ def build_session(
     if contact_gate:
         gate_contacts(cell, sorted({(m.catch_part, m.hook_part) for m in physics_asm.mates}))
 
-    arrows = affordances[cfg.target_part].arrows
-    direction = (
-        asm.parts[cfg.target_part].T_world_part[:3, :3] @ arrows[0].direction if arrows else None
-    )
     hook_truth = HookTruthReader(
         laws,
         target=cfg.target_part,
-        direction=direction,
+        direction=pull_direction(asm, cfg.target_part, affordances[cfg.target_part]),
         weight=physics_asm.parts[cfg.target_part].mass * cell.model.opt.gravity,
     )
 

@@ -80,6 +80,14 @@ def for_assembly(config: SessionConfig, assembly: Assembly) -> SessionConfig:
     return replace(config, fixation_part=fix, target_part=assembly.target)
 
 
+def pull_direction(assembly: Assembly, part: str, affordance: PartAffordance) -> np.ndarray | None:
+    """(3,) the world direction the pull of `part` starts along (its first arrow, at the
+    assembled pose), or None without arrows."""
+    if not affordance.arrows:
+        return None
+    return assembly.parts[part].T_world_part[:3, :3] @ affordance.arrows[0].direction
+
+
 def pull_load(peak: float, mass: float, direction: np.ndarray | None) -> float:
     """The force [N] on the pulling arm's mount at the peak of the pull: `peak` along the
     pull `direction` (3,) (the affordance's peak already counts the weight's component
@@ -129,9 +137,7 @@ def misfits(
             )
         )
     else:
-        load = pull_load(
-            peak, mass, part.T_world_part[:3, :3] @ aff.arrows[0].direction if aff.arrows else None
-        )
+        load = pull_load(peak, mass, pull_direction(assembly, target, aff))
         if load > limit:
             out.append(
                 Misfit(
