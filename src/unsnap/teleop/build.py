@@ -152,7 +152,7 @@ class HookTruthReader:
                 states[name] = st[i]
                 forces[name] = f[i]
             if (wx or wy or wz) and any(f):
-                fx, fy, fz = law.total_force_world
+                fx, fy, fz = law.total_force_world_floats
                 release += wx * fx + wy * fy + wz * fz
         return HookTruth(states, forces, release if self.known else math.nan)
 

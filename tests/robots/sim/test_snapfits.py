@@ -321,6 +321,10 @@ def test_the_cover_rests_on_its_hooks(builtin: Assembly, modes) -> None:
     assert sf.total_force_world[2] == pytest.approx(
         builtin.part("front_cover").mass * 9.81, rel=0.02
     )
+    # the float sum the monitors read is the sum of the per-hook forces in the world
+    np.testing.assert_allclose(
+        sf.total_force_world_floats, sf.force_world_per_hook.sum(axis=0), atol=1e-12
+    )
 
 
 def test_the_cover_comes_off_at_the_predicted_force_and_not_at_half(

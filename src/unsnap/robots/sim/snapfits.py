@@ -538,7 +538,18 @@ class SnapFitForces:
     @property
     def total_force_world(self) -> F64:
         """(3,) sum of the hooks' forces on the hook body [N]."""
-        return np.asarray(self.force_world_per_hook.sum(axis=0))
+        return np.array(self.total_force_world_floats)
+
+    @property
+    def total_force_world_floats(self) -> tuple[float, float, float]:
+        """`total_force_world` as three python floats: the sum in the catch frame, rotated
+        once (what the monitors read every control tick)."""
+        x = y = z = 0.0
+        for fx, fy, fz in self._f_catch:
+            x += fx
+            y += fy
+            z += fz
+        return _mul(self._R_world_catch, x, y, z)
 
     @property
     def force_world_per_hook(self) -> F64:
