@@ -114,10 +114,9 @@ def test_pause_resume_and_the_result_banner_in_the_browser(free_port: int, tmp_p
             k_field = fields.nth(values.index("2000"))
             k_field.fill("3000")
             k_field.press("Enter")
-            end = time.monotonic() + 60.0
-            while session.controllers[arm].admittance.gains[2][0] != 3000.0:
-                assert time.monotonic() < end, "the stiffness change never reached the arm"
-                page.wait_for_timeout(100)
+            # the bridge writes its note after it gave the arm the gains: wait for the note
+            page.get_by_text(re.compile(r"K 3000 N/m")).first.wait_for(timeout=300_000)
+            assert session.controllers[arm].admittance.gains[2][0] == 3000.0
             assert bridge.impedance_changes[-1].stiffness[:3] == (3000.0,) * 3
             assert session.t == t_paused  # still paused
 

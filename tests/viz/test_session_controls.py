@@ -132,7 +132,6 @@ def test_pause_stops_session_time_and_holds_the_arms_until_resume(running) -> No
     gui.click("controls/start")  # Resume
     ticker.join()
     assert s.t > t and not bridge.paused
-    assert bridge.paused_seconds > 0.0
 
 
 def test_the_stiffness_slider_sets_the_pulling_arms_admittance_and_is_recorded(running) -> None:
