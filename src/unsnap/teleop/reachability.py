@@ -24,13 +24,13 @@ from unsnap.control.ik import DifferentialIK
 from unsnap.control.kinematics import ArmKinematics
 from unsnap.control.range_of_motion import RangeOfMotionConfig
 from unsnap.geometry.se3 import F64
+from unsnap.teleop.session_config import SessionConfig
 from unsnap.teleop.trajectory import MinJerkReach
 
 # The operator's reach, followed: waypoints along it and IK steps of `dt` per waypoint.
 FOLLOW_WAYPOINTS = 60
 FOLLOW_STEPS = 4
 FOLLOW_DT = 0.01  # [s]
-CONTROL_PERIOD = 0.002  # [s] the session's control tick, on which the monitor counts
 
 
 def converge(
@@ -60,12 +60,13 @@ def follows(
     T_goal: F64,
     *,
     rom: RangeOfMotionConfig | None = None,
+    control_period: float = SessionConfig.control_period,
 ) -> bool:
     """Can the IK follow the straight reach from T_start to T_goal (4, 4) from joints q0?
     False when a joint limit holds the TCP off the path, by more than the range-of-motion
-    tolerances, for as long as the monitor's `ticks` of control time."""
+    tolerances `rom`, for as long as its `ticks` of the session's `control_period` [s]."""
     c = rom or RangeOfMotionConfig()
-    limit_steps = max(1, round(c.ticks * CONTROL_PERIOD / FOLLOW_DT))
+    limit_steps = max(1, round(c.ticks * control_period / FOLLOW_DT))
     reach = MinJerkReach(T_start, T_goal, 0.0, 1.0)
     q = np.asarray(q0, dtype=float).copy()
     posture = q.copy()
@@ -92,11 +93,11 @@ _CACHE: OrderedDict[bytes, np.ndarray] = OrderedDict()
 CACHE_SIZE = 16
 
 
-def _key(kin: ArmKinematics, q_start: F64, T: F64, pregrasp_distance: float) -> bytes:
+def _key(kin: ArmKinematics, q_start: F64, T: F64, *settings: object) -> bytes:
     h = hashlib.sha256()
     for a in (kin.T_world_base, np.asarray(q_start, dtype=float), np.asarray(T, dtype=float)):
         h.update(np.ascontiguousarray(a).tobytes())
-    h.update(repr((kin.params, float(pregrasp_distance), T.shape)).encode())
+    h.update(repr((kin.params, T.shape, *settings)).encode())
     return h.digest()
 
 
@@ -106,16 +107,20 @@ def reachable_mask(
     T_world_tcp: F64,
     *,
     pregrasp_distance: float,
+    rom: RangeOfMotionConfig | None = None,
+    control_period: float = SessionConfig.control_period,
 ) -> np.ndarray:
     """(n,) bool for (n, 4, 4) TCP candidates (remembered for the same arm, start joints,
-    candidates and pre-grasp distance)."""
+    candidates and settings). rom and control_period [s]: the arm controller's
+    range-of-motion monitor and rate, which the reach must not trip (`follows`)."""
     T_all = np.asarray(T_world_tcp, dtype=float)
-    key = _key(kin, q_start, T_all, pregrasp_distance)
+    rom = rom or RangeOfMotionConfig()
+    key = _key(kin, q_start, T_all, float(pregrasp_distance), rom, float(control_period))
     hit = _CACHE.get(key)
     if hit is not None:
         _CACHE.move_to_end(key)
         return hit.copy()
-    out = _reachable(kin, q_start, T_all, pregrasp_distance)
+    out = _reachable(kin, q_start, T_all, pregrasp_distance, rom, control_period)
     _CACHE[key] = out.copy()
     while len(_CACHE) > CACHE_SIZE:
         _CACHE.popitem(last=False)
@@ -123,7 +128,12 @@ def reachable_mask(
 
 
 def _reachable(
-    kin: ArmKinematics, q_start: F64, T_world_tcp: F64, pregrasp_distance: float
+    kin: ArmKinematics,
+    q_start: F64,
+    T_world_tcp: F64,
+    pregrasp_distance: float,
+    rom: RangeOfMotionConfig,
+    control_period: float,
 ) -> np.ndarray:
     ik = DifferentialIK(kin)
     kin.update(np.asarray(q_start, dtype=float))
@@ -135,5 +145,5 @@ def _reachable(
         ok, q = converge(ik, q_start, T_pre)
         if ok:
             ok, _ = converge(ik, q, T, iters=100)
-        out[i] = ok and follows(ik, q_start, T_now, T)
+        out[i] = ok and follows(ik, q_start, T_now, T, rom=rom, control_period=control_period)
     return out

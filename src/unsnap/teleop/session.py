@@ -210,8 +210,14 @@ class Session:
             a = self.affordances[part]
             T_tcp = self._candidates_world(part) @ T_FLANGE_TCP
             q = self.backend.arms[arm].read_state().q
+            ctrl = self.controllers[arm]
             mask = reachable_mask(
-                self.controllers[arm].kin, q, T_tcp, pregrasp_distance=self.config.pregrasp_distance
+                ctrl.kin,
+                q,
+                T_tcp,
+                pregrasp_distance=self.config.pregrasp_distance,
+                rom=ctrl.rom.config,
+                control_period=ctrl.dt,
             )
             self.notes.append(
                 f"{arm}: {int(mask.sum())} of {len(mask)} {part} candidates reachable"
