@@ -13,8 +13,9 @@ wall time into
 - affordance: `Session.view` (the operator's screen: grasp candidates, arrows) and
   `Session._approach` (grasp selection and the snap),
 - the rest: everything else in the session tick and the loop; the simulated operator, the
-  failure monitors (`Session._monitor`: mount wrench, slip, snap-fit truth, timeout) and
-  the arms' state reads (`SimArm.read_state`) also shown on their own.
+  failure monitors (`Session._monitor`: mount wrench, slip, snap-fit truth, timeout), the
+  arms' state reads (`SimArm.read_state`) and building the tick's `Tick` record
+  (`Session._make_tick`) also shown on their own.
 
 Building the session (cell, affordance from the geometry, reachability) is timed apart.
 Aim (DESIGN §5, issue #16): the session part at >= 5x real time on one core, the whole trial
@@ -85,6 +86,7 @@ def main() -> None:
     s._approach = timers.wrap("affordance: selection", s._approach)  # type: ignore[method-assign]
     s.operator.act = timers.wrap("operator model", s.operator.act)  # type: ignore[method-assign]
     s._monitor = timers.wrap("monitors", s._monitor)  # type: ignore[method-assign]
+    s._make_tick = timers.wrap("tick record", s._make_tick)  # type: ignore[method-assign]
     for arm in cell.arms.values():
         arm.read_state = timers.wrap("arm state", arm.read_state)  # type: ignore[method-assign]
     bare_step = mujoco.mj_step
@@ -173,9 +175,10 @@ def main() -> None:
     line("operator model", tot["operator model"], timers.calls["operator model"], indent="  ")
     line("monitors", tot["monitors"], timers.calls["monitors"], indent="  ")
     line("arm state reads", tot["arm state"], timers.calls["arm state"], indent="  ")
+    line("tick record", tot["tick record"], timers.calls["tick record"], indent="  ")
     line(
         "session logic, loop",
-        rest - tot["operator model"] - tot["monitors"] - tot["arm state"],
+        rest - tot["operator model"] - tot["monitors"] - tot["arm state"] - tot["tick record"],
         indent="  ",
     )
     # The physical limit: bare mj_step of the same model from the pull's start (contacts of

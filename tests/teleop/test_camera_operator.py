@@ -358,13 +358,13 @@ def test_the_camera_drives_the_gripper_and_the_arm_holds_without_a_hand(recordin
     trace = []  # (session t, hand valid, left TCP position)
     frames = []  # viewer frames while the hand is seen
 
-    def watch(s):
-        valid = s.last_hand is not None and s.last_hand.valid
-        trace.append((s.t, valid, s._tcp("left")[:3, 3]))
+    def watch(tick):
+        valid = tick.hand is not None and tick.hand.valid
+        trace.append((tick.t, valid, tick.arms["left"].T_world_tcp[:3, 3]))
         if valid and len(frames) < 3:
             frames.append(bridge.frame())
 
-    session.on_tick = watch
+    session.subscribe(watch)
     with op:
         assert op.wait_first_frame(20.0)
         result = run_realtime(session, op, max_wall_s=60.0)

@@ -18,13 +18,13 @@ def proposed():
     phases = []
     modes = set()
 
-    def watch(sess):
-        if not phases or phases[-1] is not sess.phase:
-            phases.append(sess.phase)
-        if sess.phase is Phase.PULL:
-            modes.add(str(sess._last_cmd[sess.config.disassembly_arm].status.mode))
+    def watch(tick):
+        if not phases or phases[-1] is not tick.phase:
+            phases.append(tick.phase)
+        if tick.phase is Phase.PULL:
+            modes.add(str(tick.arms[s.config.disassembly_arm].mode))
 
-    s.on_tick = watch
+    s.subscribe(watch)
     return s, s.run(), phases, modes
 
 

@@ -31,6 +31,7 @@ from unsnap.teleop.build import build_session
 from unsnap.teleop.phases import Failure, Phase
 from unsnap.teleop.session import Session, SessionResult
 from unsnap.teleop.session_config import MonitorConfig, SessionConfig
+from unsnap.teleop.tick import Tick
 from unsnap.teleop.view import HandCommand, OperatorView
 
 pytestmark = pytest.mark.slow
@@ -48,11 +49,12 @@ FAULT_DELAY = 0.2  # [s] after the pull starts
 
 @dataclass
 class _Trace:
-    """Called at the end of every tick (`Session.on_tick`): per arm the commanded TCP
-    position and the status flags; for the disassembly arm also the measured TCP and the
-    operator target it maps the hand to (NaN when there is none). Deep-copied with the
-    session, so a branch keeps the history before it."""
+    """A Tick subscriber: per arm the commanded TCP position and the status flags; for the
+    disassembly arm also the measured TCP and the operator target it maps the hand to (NaN
+    when there is none). Deep-copied with the session, so a branch keeps the history
+    before it."""
 
+    arm: str
     t: list[float] = field(default_factory=list)
     cmd: dict[str, list[np.ndarray]] = field(default_factory=dict)
     holding: list[bool] = field(default_factory=list)
@@ -61,22 +63,21 @@ class _Trace:
     target: list[np.ndarray] = field(default_factory=list)
     phase: list[Phase] = field(default_factory=list)
 
-    def __call__(self, s: Session) -> None:
-        arm = s.config.disassembly_arm
-        self.t.append(s.t - s.steps_per_tick * s.cell.timestep)  # the tick's own time
-        for name, c in s._last_cmd.items():
-            self.cmd.setdefault(name, []).append(c.T_world_cmd[:3, 3].copy())
-        st = s._last_cmd[arm].status
+    def __call__(self, tick: Tick) -> None:
+        arm = self.arm
+        self.t.append(tick.t)
+        for name, a in tick.arms.items():
+            self.cmd.setdefault(name, []).append(a.command.T_world_cmd[:3, 3].copy())
+        st = tick.arms[arm].command.status
         self.holding.append(st.holding)
         self.stale_or_rejected.append(st.target_stale or st.target_rejected)
-        self.tcp.append(s._tcp(arm)[:3, 3].copy())
-        hand = s.last_hand
-        T = hand.T_world_target if hand is not None and hand.valid else None
-        if T is not None and s._clutch.engaged and s.active_arm == arm:
-            self.target.append(s._clutch.map(T)[:3, 3])
+        self.tcp.append(tick.arms[arm].T_world_tcp[:3, 3].copy())
+        T = tick.hand_target
+        if T is not None and tick.active_arm == arm:
+            self.target.append(T[:3, 3].copy())
         else:
             self.target.append(np.full(3, np.nan))
-        self.phase.append(s.phase)
+        self.phase.append(tick.phase)
 
     def arrays(self) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
         return (
@@ -97,8 +98,8 @@ class _Trace:
 
 
 def _trace(s: Session) -> _Trace:
-    assert isinstance(s.on_tick, _Trace)
-    return s.on_tick
+    (trace,) = (f for f in s.subscribers if isinstance(f, _Trace))
+    return trace
 
 
 def _pull_start(s: Session) -> float:
@@ -280,7 +281,7 @@ def at_pull() -> tuple[Session, dict[str, Session]]:
     """Seed 1 run up to the first tick of the pull, and independent copies of it there
     (the original is left to run on undisturbed)."""
     s = build_session(SessionConfig(timeout=25.0), seed=SEED)
-    s.on_tick = _Trace()
+    s.subscribe(_Trace(s.config.disassembly_arm))
     while s.phase is not Phase.PULL:
         assert not s.phase.terminal, s.result().summary()
         s.tick()

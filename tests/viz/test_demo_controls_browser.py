@@ -52,19 +52,16 @@ def test_pause_resume_and_the_result_banner_in_the_browser(free_port: int, tmp_p
     # Until the pause, the session goes no faster than `pace` x real time, so that a click
     # on a loaded machine lands mid-run (the demo itself runs flat out).
     pace = {"x": 0.2}
-    handle = session.on_tick
-    assert handle is not None
     wall: dict[str, float] = {}
 
-    def paced(s: Any) -> None:
-        handle(s)
+    def paced(tick: Any) -> None:  # subscribed after the bridge: runs after its handler
         if pace["x"] > 0:
-            w0 = wall.setdefault("t0", time.monotonic() - s.t / pace["x"])
-            ahead = w0 + s.t / pace["x"] - time.monotonic()
+            w0 = wall.setdefault("t0", time.monotonic() - tick.t / pace["x"])
+            ahead = w0 + tick.t / pace["x"] - time.monotonic()
             if ahead > 0.002:
                 time.sleep(ahead)
 
-    session.on_tick = paced
+    session.subscribe(paced)
     first = bridge.frame()
     viewer.submit(first)
     assert viewer.wait_drawn(first, timeout=20.0)

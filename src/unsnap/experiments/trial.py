@@ -183,14 +183,14 @@ def _run(spec: TrialSpec) -> TrialRecord:
             observations.append(rig.observe(session.t))
             next_t = [period]
 
-            def on_tick(s: Any) -> None:
-                if s.t >= next_t[0] - 1e-9:
-                    observations.append(rig.observe(s.t))
+            def observe(tick: Any) -> None:
+                # the marker sees the cell after the tick's step: stamped with that time
+                if session.t >= next_t[0] - 1e-9:
+                    observations.append(rig.observe(session.t))
                     next_t[0] += period
 
-            session.on_tick = on_tick
-        after = _AfterRelease(cfg.disassembly_arm, session.on_tick)
-        session.on_tick = after
+            session.subscribe(observe)
+        after = session.subscribe(_AfterRelease(cfg.disassembly_arm))
         result = session.run()
         if rig is not None and observations[-1].t < result.duration - 1e-9:
             observations.append(rig.observe(session.t))
@@ -259,24 +259,16 @@ def _run(spec: TrialSpec) -> TrialRecord:
 
 
 class _AfterRelease:
-    """Per tick from the release on: the arm's mount force [N] (the physical load, as the
-    monitors take it), then the previous tick callback, if any."""
+    """A Tick subscriber: per tick from the release on, the arm's mount force [N] as the
+    monitors took it (the physical load at the mount, less the gripper's weight)."""
 
-    def __init__(self, arm: str, then: Any = None):
-        self.arm, self.then = arm, then
+    def __init__(self, arm: str):
+        self.arm = arm
         self.forces: list[float] = []
 
-    def __call__(self, s: Any) -> None:
-        if s.phase in (Phase.RELEASED, Phase.DONE):
-            exact = s.backend.mount_load(self.arm)
-            if exact is not None:
-                w, R = exact
-                f = (w - s.compensation[self.arm].weight_wrench(R))[:3]
-            else:
-                f = s.last_wrenches[self.arm][:3]
-            self.forces.append(float(np.linalg.norm(f)))
-        if self.then is not None:
-            self.then(s)
+    def __call__(self, tick: Any) -> None:
+        if tick.phase in (Phase.RELEASED, Phase.DONE):
+            self.forces.append(tick.arms[self.arm].mount_force)
 
 
 def _marker_metrics(rec: TrialRecord, observations: list[Any], duration: float) -> None:

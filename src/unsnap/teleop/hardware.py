@@ -15,7 +15,7 @@ from __future__ import annotations
 
 import logging
 import time
-from collections.abc import Callable, Mapping
+from collections.abc import Mapping
 from dataclasses import replace
 from pathlib import Path
 from types import TracebackType
@@ -227,7 +227,6 @@ def build_hardware_session(
     assembly: Assembly | None = None,
     recorder: EpisodeRecorder | None = None,
     seed: int | None = None,
-    on_tick: Callable[[Session], None] | None = None,
 ) -> Session:
     """A session on `hardware` (connected here if it is not yet; the caller disconnects it).
 
@@ -256,5 +255,4 @@ def build_hardware_session(
         cfg,
         recorder=recorder,
         seed=seed,
-        on_tick=on_tick,
     )

@@ -54,7 +54,9 @@ class Monitors:
     peak_force [N] / peak_torque [N m]: largest mount load per arm; peak_by_phase:
     (arm, phase value) -> largest mount force [N]; peak_hook: largest single snap-fit
     force [N]; peak_release: largest total snap-fit force on the part taken off [N] (the
-    release force the simulation measured; nan without hook truth).
+    release force the simulation measured; nan without hook truth). force [N] and grippers:
+    the mount force and gripper state per arm as the last `check` read them (what the
+    session's Tick reports; an arm a failing check did not reach keeps its earlier value).
     """
 
     def __init__(
@@ -77,6 +79,8 @@ class Monitors:
         self.peak_torque = dict.fromkeys(self.arm_names, 0.0)
         self.peak_hook = 0.0 if with_hooks else math.nan
         self.peak_release = math.nan
+        self.force = dict.fromkeys(self.arm_names, math.nan)
+        self.grippers: dict[str, GripperState] = {}
 
     def check(
         self,
@@ -111,6 +115,7 @@ class Monitors:
             fx, fy, fz, tx, ty, tz = (w - self.compensation[name].weight_wrench(R)).tolist()
             f = math.sqrt(fx * fx + fy * fy + fz * fz)
             tq = math.sqrt(tx * tx + ty * ty + tz * tz)
+            self.force[name] = f
             self.peak_force[name] = max(self.peak_force[name], f)
             key = (name, phase.value)
             self.peak_by_phase[key] = max(self.peak_by_phase.get(key, 0.0), f)
@@ -121,7 +126,7 @@ class Monitors:
                 )
             if commands[name].status.range_of_motion_exceeded:
                 return Verdict(Failure.RANGE_OF_MOTION, f"{name} at a joint limit or singularity")
-            grip[name] = gs = self.backend.grippers[name].read_state()
+            grip[name] = self.grippers[name] = gs = self.backend.grippers[name].read_state()
             if gs.fault:
                 return Verdict(Failure.HARDWARE_FAULT, f"{name} gripper: {gs.fault}")
         for name, g in held.items():

@@ -15,7 +15,7 @@ import math
 import time
 from collections.abc import Callable
 from dataclasses import dataclass, replace
-from typing import Any, Protocol
+from typing import Any, Protocol, TypeVar
 
 import numpy as np
 
@@ -35,12 +35,13 @@ from unsnap.robots.sim.sim import SimCell
 from unsnap.teleop.backend import SimBackend
 from unsnap.teleop.grasping import Grasp, backed_off, preshape
 from unsnap.teleop.mapping import Clutch
-from unsnap.teleop.monitors import HookTruth, Monitors
+from unsnap.teleop.monitors import HookTruth, Monitors, Verdict
 from unsnap.teleop.phases import Failure, Phase, PhaseLog
 from unsnap.teleop.pull_guide import PullGuide
 from unsnap.teleop.recorder import EpisodeRecorder
 from unsnap.teleop.result import SessionResult
 from unsnap.teleop.session_config import SessionConfig
+from unsnap.teleop.tick import ArmTick, GroundTruth, Selection, Tick
 from unsnap.teleop.view import Arrow, Candidate, HandCommand, OperatorView
 
 T_FLANGE_TCP = HANDE.T_flange_tcp()
@@ -49,6 +50,7 @@ T_FLANGE_TCP = HANDE.T_flange_tcp()
 RELEASE_FORCE_FRACTION = 0.3
 RELEASE_FORCE_FLOOR = 5.0
 T_TCP_FLANGE = transform_inverse(T_FLANGE_TCP)
+Subscriber = TypeVar("Subscriber", bound=Callable[[Tick], None])
 
 
 class OperatorSource(Protocol):
@@ -74,7 +76,11 @@ class PartAffordance:
 
 class Session:
     """One fix-and-disassemble run on a `CellBackend` (a `SimCell` is wrapped in a
-    `SimBackend` with ground truth), driven by an operator source."""
+    `SimBackend` with ground truth), driven by an operator source.
+
+    Each tick ends in a `Tick` record (teleop/tick.py), returned by `tick()`, kept as
+    `last_tick` and handed to every subscriber (`subscribe(fn)`), in the order they
+    subscribed, in the session's thread."""
 
     def __init__(
         self,
@@ -87,7 +93,6 @@ class Session:
         hook_truth: Callable[[], HookTruth] | None = None,
         recorder: EpisodeRecorder | None = None,
         seed: int | None = None,
-        on_tick: Callable[[Session], None] | None = None,
     ):
         self.config = cfg = config or SessionConfig()
         backend: CellBackend = (
@@ -98,13 +103,22 @@ class Session:
         self.seed = seed
         self.hook_truth = hook_truth
         self.recorder = recorder
-        self.on_tick = on_tick
+        self._subscribers: list[Callable[[Tick], None]] = []
+        self.last_tick: Tick | None = None
+        self._known: dict[str, F64] = {}  # part -> the pose last read from the backend
+        self._last_hooks: HookTruth | None = None
+        self._chosen: dict[str, int] = {}  # arm -> the candidate its grasp started from
+        self._notes_seen: tuple[str, ...] = ()
+        self._published_transitions = 0
+        self._verdict: Verdict | None = None
+        self._selection = Selection()
         for role, part in (("fixation_part", cfg.fixation_part), ("target_part", cfg.target_part)):
             if part not in affordances:
                 raise ConfigError(
                     f"no affordance for part {part!r}; have {sorted(affordances)}", field=role
                 )
         self.affordances = affordances
+        self._release_force = float(affordances[cfg.target_part].peak_force)
         arm_names = [m.name for m in backend.mounts]
         used = [cfg.fixation_arm, cfg.disassembly_arm] if cfg.dual_arm else [cfg.disassembly_arm]
         for a in used:
@@ -181,6 +195,7 @@ class Session:
         self.last_view: OperatorView | None = None
         self.notes: list[str] = []
         self._T_part0 = {p: backend.part_pose(a.body) for p, a in affordances.items()}
+        self._known.update(self._T_part0)
         # Without part tracking: the release is seen as the pulling arm moving off with the
         # wrist force gone (the pull's peak force, and where the pull started).
         self._pull_peak = 0.0
@@ -272,24 +287,55 @@ class Session:
     def phase(self) -> Phase:
         return self.log.phase
 
+    def subscribe(self, fn: Subscriber) -> Subscriber:
+        """Call `fn(tick)` at the end of every tick from now on (and once more with the
+        final record when the session ends outside a tick: an abort, a device fault).
+        Returns `fn`."""
+        self._subscribers.append(fn)
+        return fn
+
+    @property
+    def subscribers(self) -> tuple[Callable[[Tick], None], ...]:
+        return tuple(self._subscribers)
+
+    def unsubscribe(self, fn: Callable[[Tick], None]) -> None:
+        """Stop calling `fn` (unknown ones are ignored)."""
+        if fn in self._subscribers:
+            self._subscribers.remove(fn)
+
     def estop(self) -> None:
         """Operator e-stop: every arm holds, the session ends as failed (reason ESTOP)."""
         self._estop = True
 
     def abort(self, reason: Failure, note: str = "") -> None:
         """End the session now as failed for `reason` (e.g. OPERATOR_LOST from a transport);
-        every arm holds still."""
+        every arm holds still. The subscribers get the final record at the next `tick()` or
+        when `run()` returns, not from inside this call (it may come from a subscriber)."""
         self.log.fail(self.t, reason, note)
         if not self._stopped:
             self._hold_all()
 
+    def set_admittance(self, arm: str, mass: Any, damping: Any, stiffness: Any) -> None:
+        """Give `arm`'s admittance new per-axis gains (6,) each (`AdmittanceFilter.set_gains`:
+        same ranges, the filter's state is kept); the next Ticks report them."""
+        if arm not in self.controllers:
+            raise ConfigError(f"unknown arm {arm!r}; the cell has {self.arm_names}", field="arm")
+        self.controllers[arm].admittance.set_gains(mass, damping, stiffness)
+
     def _relative_pose(self, part: str) -> F64:
         """The target part's pose in the fixation part's frame (its seat), as the backend
         knows them (nominal poses when nothing tracks the parts)."""
-        body = self.affordances[part].body if part in self.affordances else part
-        fix = self.affordances[self.config.fixation_part].body
-        b = self.backend
-        return transform_inverse(b.part_pose(fix)) @ b.part_pose(body)
+        fix = self.config.fixation_part
+        return transform_inverse(self._read_part(fix)) @ self._read_part(part)
+
+    def _read_part(self, part: str) -> F64:
+        """(4, 4) the backend's pose of `part` (an affordance's part, or a body name), kept
+        as what the session knows of it (the Tick's part poses)."""
+        a = self.affordances.get(part)
+        T = self.backend.part_pose(a.body if a is not None else part)
+        if a is not None:
+            self._known[part] = T
+        return T
 
     def _candidates_world(self, part: str) -> F64:
         """(n, 4, 4) gripper (flange) candidates where the system believes the part is: its
@@ -356,6 +402,10 @@ class Session:
             if a.opening is not None:
                 preshape(self.backend.grippers[arm], float(a.opening[index]))
         self._grasp = Grasp(arm, part, T, t_stage=self.t)
+        if index is not None:
+            self._chosen[arm] = index
+        else:
+            self._chosen.pop(arm, None)
         self._attempts += 1
         dst = (
             Phase.FIXATION_GRASP
@@ -444,6 +494,7 @@ class Session:
         assert g is not None
         self.backend.grippers[g.arm].open()
         self._grasp = None
+        self._chosen.pop(g.arm, None)
         self.notes.append(
             f"t={self.t:.2f}s grasp attempt {self._attempts} on {g.part} failed: {why}"
         )
@@ -502,7 +553,7 @@ class Session:
             moved = float(np.linalg.norm(rel[:3, 3] - self._p_seat[:3, 3]))
             hooks_free = True
             if self.hook_truth is not None:
-                states = self.hook_truth().states
+                states = self._read_hooks().states
                 hooks_free = all(s != "engaged" for s in states.values())
             return moved > c.release_distance and hooks_free, moved
         arm = c.disassembly_arm
@@ -538,18 +589,25 @@ class Session:
             commands=commands,
             held=self._held,
             estop=self._estop,
-            hook_truth=self.hook_truth,
+            hook_truth=self._read_hooks if self.hook_truth is not None else None,
         )
         if verdict is not None:
             self.log.fail(now, verdict.failure, verdict.note)
 
+    def _read_hooks(self) -> HookTruth:
+        assert self.hook_truth is not None
+        h = self._last_hooks = self.hook_truth()
+        return h
+
     # ------------------------------------------------------------------ the tick
 
-    def tick(self) -> None:
-        """One control tick. A device that fails (stale, disconnected, faulted) ends the
+    def tick(self) -> Tick | None:
+        """One control tick; returns its `Tick` (on an ended session: the last one, None if
+        it never ticked). A device that fails (stale, disconnected, faulted) ends the
         session as HARDWARE_FAULT with every arm that still answers holding still."""
         if self.phase.terminal:
-            return
+            self._publish_final()
+            return self.last_tick
         try:
             self._tick()
         except HardwareError as e:
@@ -558,6 +616,102 @@ class Session:
                 raise
             self.log.fail(self.t, Failure.HARDWARE_FAULT, str(e))
             self._hold_all()
+            self._publish_final()
+        return self.last_tick
+
+    def _publish(self, tick: Tick) -> None:
+        self.last_tick = tick
+        self._published_transitions = len(self.log.transitions)
+        for fn in tuple(self._subscribers):
+            fn(tick)
+
+    def _publish_final(self) -> None:
+        """An ended session whose last record does not say so (an abort, a device fault
+        between ticks): the last record again, with the end."""
+        last = self.last_tick
+        if last is None or last.phase is self.phase:
+            return
+        self._publish(
+            last._replace(
+                phase=self.phase,
+                verdict=self._failure_verdict(),
+                notes=self._notes_tuple(),
+                transitions=tuple(self.log.transitions[self._published_transitions :]),
+            )
+        )
+
+    def _failure_verdict(self) -> Verdict | None:
+        if self._verdict is None and self.log.failure is not None:
+            tr = self.log.transitions
+            self._verdict = Verdict(self.log.failure, tr[-1].note if tr else "")
+        return self._verdict
+
+    def _notes_tuple(self) -> tuple[str, ...]:
+        if len(self._notes_seen) != len(self.notes):
+            self._notes_seen = tuple(self.notes)
+        return self._notes_seen
+
+    def _make_tick(
+        self,
+        now: float,
+        states: dict[str, ArmState],
+        wrenches: dict[str, F64],
+        commands: dict[str, ArmCommand],
+        view: OperatorView,
+        hand: HandCommand,
+        target: F64 | None,
+    ) -> Tick:
+        """This tick's record, from what the tick already read and computed."""
+        grip = self.monitors.grippers
+        force = self.monitors.force
+        arms = {}
+        for name in self.arm_names:
+            cmd = commands[name]
+            g = grip.get(name)
+            arms[name] = ArmTick(
+                name,
+                states[name].q,
+                view.T_world_tcp[name],
+                cmd.status.mode,
+                g.width if g is not None else math.nan,
+                g.force_limit if g is not None else math.nan,
+                wrenches[name],
+                force[name],
+                cmd,
+                self.controllers[name].admittance.gains,
+            )
+        sel = self._selector
+        in_reach = None
+        if (
+            sel is not None
+            and sel.current is not None
+            and self._selector_part == self._part_for(self.active_arm)
+        ):
+            in_reach = sel.current.index
+        chosen = self._chosen.get(self.active_arm)
+        if self._selection != (in_reach, chosen):
+            self._selection = Selection(in_reach, chosen)
+        poses = dict(self._known)
+        measured = self.backend.tracks_parts
+        truth = GroundTruth(poses, self._last_hooks) if measured else None
+        n = self._published_transitions
+        return Tick(
+            now,
+            self.phase,
+            arms,
+            poses,
+            measured,
+            view,
+            self._selection,
+            hand,
+            target if self._clutch.engaged else None,
+            self._release_force,
+            self._released_at,
+            self._failure_verdict() if self.phase is Phase.FAILED else None,
+            self._notes_tuple(),
+            truth,
+            tuple(self.log.transitions[n:]) if len(self.log.transitions) > n else (),
+        )
 
     def _hold_all(self) -> None:
         """Every arm stops where it is now (a failing one is skipped: its own adapter
@@ -651,7 +805,7 @@ class Session:
         if self.backend.tracks_parts and (
             not self._dev_t or now - self._dev_t[-1] >= c.record_period - 1e-9
         ):
-            T = self.backend.part_pose(self.affordances[c.fixation_part].body)
+            T = self._read_part(c.fixation_part)
             self._dev_t.append(now)
             self._dev.append(
                 pose_deviation(self._p0, self._q0, T[:3, 3], matrix_to_quat(T[:3, :3]))
@@ -660,8 +814,7 @@ class Session:
             # The session is over (done or failed): every arm stops where it is now, rather
             # than running out its last commanded motion.
             self._hold_all()
-        if self.on_tick is not None:
-            self.on_tick(self)
+        self._publish(self._make_tick(now, states, wrenches, commands, view, hand, T_active))
 
     def _record(
         self,
@@ -708,6 +861,7 @@ class Session:
         while not self.phase.terminal and (max_ticks is None or n < max_ticks):
             self.tick()
             n += 1
+        self._publish_final()
         return self.result(time.perf_counter() - wall0)
 
     def result(self, wall_time: float = 0.0) -> SessionResult:

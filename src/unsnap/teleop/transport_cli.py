@@ -271,7 +271,7 @@ def controller(
         )
         remote.feed.state_period = 1.0 / state_rate
         remote.feed.attach(session.cell)
-        session.on_tick = _LinkWatch(remote, lost_timeout, err)
+        session.subscribe(_LinkWatch(session, remote, lost_timeout, err))
         err.print(f"controller (seed {seed}) {link.describe()}; waiting for the operator")
         result = session.run()
         _announce_end(remote, session)
@@ -319,17 +319,19 @@ def _event_text(kind: str, reason: str) -> str:
 
 
 class _LinkWatch:
-    """Per session tick: print the link's losses and recoveries, and each phase the session
-    enters, when they happen (one line each, with the session time) and copy them into the
-    session's notes; end the session as OPERATOR_LOST (every arm holds) once the operator
-    is gone `lost_timeout` (s of session time)."""
+    """A session's Tick subscriber: print the link's losses and recoveries, and each phase
+    the session enters, when they happen (one line each, with the session time) and copy
+    the link's into the session's notes; end the session as OPERATOR_LOST (every arm holds)
+    once the operator is gone `lost_timeout` (s of session time)."""
 
-    def __init__(self, remote: Any, lost_timeout: float, console: Console | None = None):
+    def __init__(
+        self, session: Any, remote: Any, lost_timeout: float, console: Console | None = None
+    ):
+        self.session = session
         self.remote = remote
         self.lost_timeout = lost_timeout
         self.console = console
         self._seen = 0
-        self._phases = 0
         self._lost_at: float | None = None
 
     def _say(self, session: Any, line: str, *, note: bool = True) -> None:
@@ -338,26 +340,26 @@ class _LinkWatch:
         if self.console is not None:
             self.console.print(line, markup=False, highlight=False)
 
-    def __call__(self, session: Any) -> None:
-        for tr in session.log.transitions[self._phases :]:
+    def __call__(self, tick: Any) -> None:
+        session = self.session
+        for tr in tick.transitions:
             # (printed only: the transitions are in the report already)
             note = f" ({tr.note})" if tr.note else ""
             self._say(session, f"t={tr.t:.3f} s: phase {tr.dst.value}{note}", note=False)
-        self._phases = len(session.log.transitions)
         events = self.remote.events
         for e in events[self._seen :]:
             what = f"operator link {e.kind}" + (f": {e.reason}" if e.reason else "")
-            self._say(session, f"t={e.t:.3f} s, phase {session.phase.value}: {what}")
+            self._say(session, f"t={e.t:.3f} s, phase {tick.phase.value}: {what}")
             self._lost_at = e.t if e.kind == "lost" else None
         self._seen = len(events)
-        if self._lost_at is not None and session.t - self._lost_at > self.lost_timeout:
+        if self._lost_at is not None and tick.t - self._lost_at > self.lost_timeout:
             from unsnap.teleop.phases import Failure
 
             why = (
                 f"operator gone for {self.lost_timeout:g} s (since t={self._lost_at:.3f} s); "
                 "session stopped with the robot holding"
             )
-            self._say(session, f"t={session.t:.3f} s: {why}")
+            self._say(session, f"t={tick.t:.3f} s: {why}")
             session.abort(Failure.OPERATOR_LOST, why)
             self._lost_at = None
 

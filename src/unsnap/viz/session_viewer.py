@@ -33,6 +33,7 @@ from unsnap.geometry.se3 import transform_inverse
 from unsnap.teleop.phases import Failure, Phase
 from unsnap.teleop.result import SessionResult
 from unsnap.teleop.session import T_FLANGE_TCP, Session
+from unsnap.teleop.tick import Tick
 from unsnap.viz.controls import (
     ESTOP,
     IMPEDANCE,
@@ -180,7 +181,7 @@ class SessionViewer:
         )
 
     def attach(self) -> None:
-        self.session.on_tick = self._on_tick
+        self.session.subscribe(self._on_tick)
         controls = self.viewer.controls
         controls.show(self.shown_controls())
         if self.tunable:  # the sliders start at what the controller runs
@@ -250,7 +251,8 @@ class SessionViewer:
         self.viewer.controls.show_impedance(applied, note)
         return change
 
-    def _on_tick(self, session: Session) -> None:
+    def _on_tick(self, tick: Tick) -> None:
+        session = self.session
         for cmd in self.viewer.commands.drain():
             self.handle(cmd)
         if self.viewer.commands.estop.is_set() and not self.reset_requested:

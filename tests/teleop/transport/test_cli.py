@@ -101,7 +101,8 @@ class _Remote:
 
 
 class _Session:
-    """What `_LinkWatch` reads of a session: its time, phase log and notes; `abort`."""
+    """What `_LinkWatch` uses of a session: its notes and `abort`; and the Ticks it reads
+    (time, phase, the transitions since the last one)."""
 
     def __init__(self):
         from unsnap.teleop.phases import Phase, PhaseLog
@@ -120,6 +121,11 @@ class _Session:
         self.aborted = (reason, note)
         self.log.fail(self.t, reason, note)
 
+    def tick(self, transitions=()):
+        from types import SimpleNamespace
+
+        return SimpleNamespace(t=self.t, phase=self.phase, transitions=tuple(transitions))
+
 
 def test_the_controller_prints_a_loss_and_a_resume_when_they_happen():
     from io import StringIO
@@ -132,10 +138,10 @@ def test_the_controller_prints_a_loss_and_a_resume_when_they_happen():
 
     buf = StringIO()
     remote, session = _Remote(), _Session()
-    watch = _LinkWatch(remote, 3.0, Console(file=buf, width=200))
+    watch = _LinkWatch(session, remote, 3.0, Console(file=buf, width=200))
     remote.events.append(LinkEvent(1.0, "lost", HoldReason.LOST.value, 0.3))
     session.t = 1.0
-    watch(session)
+    watch(session.tick(session.log.transitions))
     lines = buf.getvalue().splitlines()
     assert lines == [
         "t=0.500 s: phase pull (hybrid)",
@@ -143,15 +149,15 @@ def test_the_controller_prints_a_loss_and_a_resume_when_they_happen():
     ]
     remote.events.append(LinkEvent(2.0, "resumed"))
     session.t = 2.0
-    watch(session)
+    watch(session.tick())
     assert buf.getvalue().splitlines()[-1] == "t=2.000 s, phase pull: operator link resumed"
     assert session.aborted is None
     remote.events.append(LinkEvent(2.5, "lost", HoldReason.LOST.value, 0.3))
     session.t = 5.4  # 2.9 s after the loss: not yet
-    watch(session)
+    watch(session.tick())
     assert session.aborted is None
     session.t = 5.6
-    watch(session)
+    watch(session.tick())
     # Gone for --lost-timeout: the session ends as operator_lost, not as an e-stop.
     assert session.aborted is not None and session.aborted[0] is Failure.OPERATOR_LOST
     assert session.log.failure is Failure.OPERATOR_LOST
