@@ -168,3 +168,59 @@ def test_combinations_the_session_cannot_run(robot, gripper, message):
     cell = _cell({"left": 502, "right": 503})
     with pytest.raises(ConfigError, match=message):
         HardwareCell.from_cell(cell, robot=robot, gripper=gripper)
+
+
+@pytest.mark.slow  # about 5 s: the display model, the affordances, connecting
+def test_the_viewer_draws_the_arms_at_the_joint_angles_the_fri_reports(sim_handes):
+    from unsnap.assembly.builtin import load_builtin
+    from unsnap.control.kinematics import ArmKinematics, T_world_base_from_mount
+    from unsnap.robots.cell_config import sim_mounts
+    from unsnap.viz.memory import MemoryScene
+    from unsnap.viz.scene_model import cell_model
+    from unsnap.viz.session_viewer import SessionViewer
+    from unsnap.viz.viewer import Viewer
+
+    cell = _cell({n: s.port for n, s in sim_handes.items()})
+    arms, _ = _fake_arms(cell)
+    reads: dict[str, list[np.ndarray]] = {n: [] for n in arms}
+    for n, arm in arms.items():  # what the fake FRI reports, as the session reads it
+
+        def read(arm=arm, log=reads[n]):
+            st = type(arm).read_state(arm)
+            log.append(st.q.copy())
+            return st
+
+        arm.read_state = read  # type: ignore[method-assign]
+    hw = HardwareCell.from_cell(cell, arms=arms)
+    mounts = sim_mounts(cell)
+    viewer = Viewer(cell_model(mounts, load_builtin()), headless=True)
+    assert isinstance(viewer.scene, MemoryScene)
+    op = SimulatedOperator(OperatorConfig(jump_rate=0.0), seed=3)
+    with hw:
+        session = build_hardware_session(hw, SessionConfig(timeout=30.0), op)
+        bridge = SessionViewer(session, viewer)
+        bridge.attach()
+        assert session.last_tick is not None
+        q_start = {n: a.q.copy() for n, a in session.last_tick.arms.items()}
+        t_start = session.t
+        while session.t - t_start < 1.0 and not session.phase.terminal:
+            for log in reads.values():
+                log.clear()
+            tick = session.tick()
+        assert tick is not None and not session.phase.terminal, session.log.transitions
+        assert tick.truth is None and not tick.parts_measured  # nothing tracks the parts
+        viewer.update(bridge.frame())
+        session.estop()
+        session.tick()
+    kin = {m.name: ArmKinematics(T_world_base_from_mount(m.base_pos, m.base_yaw)) for m in mounts}
+    moved = {}
+    for n in arms:
+        q = reads[n][0]  # the tick's own reading (the monitors read again after the step)
+        np.testing.assert_array_equal(tick.arms[n].q, q)
+        kin[n].update(q)
+        T_drawn, _ = viewer.scene.world_pose(f"/robots/{n}/gripper")
+        np.testing.assert_allclose(T_drawn, kin[n].T_world_ft(), atol=1e-9)
+        kin[n].update(q_start[n])
+        moved[n] = float(np.linalg.norm(T_drawn[:3, 3] - kin[n].T_world_ft()[:3, 3]))
+    assert moved["left"] > 0.01, moved  # the operator moved the fixation arm: drawn there
+    assert moved["right"] < 0.002, moved

@@ -49,10 +49,12 @@ def _run(cli: typer.Typer, tmp_path: Path, *args: str):
     return CliRunner().invoke(cli, ["teleop", "--camera", camera, *args])
 
 
-def test_missing_pyfri_fails_before_the_camera_with_exit_2(cli, tmp_path, cell_file):
+@pytest.mark.parametrize("viewer", [[], ["--headless"]])
+def test_missing_pyfri_fails_before_the_camera_with_exit_2(cli, tmp_path, cell_file, viewer):
+    # with the viewer too: it draws the hardware cell from the session's Ticks
     if any(importlib.util.find_spec(m) for m in PYFRI_MODULES):
         pytest.skip("pyFRI is installed here")
-    r = _run(cli, tmp_path, *HW, "--cell", str(cell_file), "--headless")
+    r = _run(cli, tmp_path, *HW, "--cell", str(cell_file), *viewer)
     assert r.exit_code == EXIT_USAGE, r.output
     assert "pyFRI" in r.output and "not installed" in r.output
     assert "recording folder" not in r.output  # the camera was never opened
@@ -64,7 +66,6 @@ def test_missing_pyfri_fails_before_the_camera_with_exit_2(cli, tmp_path, cell_f
         (HW + ["--headless"], "needs --cell FILE"),
         (["--robot", "iiwa", "--headless"], "--cell"),
         (["--gripper", "hande", "--headless"], "--cell"),
-        (HW + ["--cell", "{cell}"], "--headless"),
         (["--robot", "iiwa", "--cell", "{cell}", "--headless"], "simulated gripper needs"),
         (["--gripper", "hande", "--cell", "{cell}", "--headless"], "simulated arms are not"),
         (["--cell", "{cell}", "--headless"], "--cell is read with --robot iiwa"),

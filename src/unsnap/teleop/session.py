@@ -203,8 +203,9 @@ class Session:
         # The grasp's orientation the pull keeps (pull_orientation "hold"), else None.
         self._R_pull: F64 | None = None
         self._guide: PullGuide | None = None  # the pull along the arrows, once it started
+        states0: dict[str, ArmState] = {}
         for name in arm_names:
-            st = backend.arms[name].read_state()
+            st = states0[name] = backend.arms[name].read_state()
             self._meas_kin[name].update(st.q)  # so view() is right before the first tick
             self.controllers[name].reset(st)
             self._hold_T[name] = self.controllers[name].T_world_cmd.copy()
@@ -213,6 +214,47 @@ class Session:
         self._settled_tare_pending: set[str] = set()
         if recorder is not None:  # so a killed run's chunks say which arms, phases, rates
             recorder.add_start_meta(self.record_meta())
+        self.last_tick = self._start_tick(states0)
+
+    def _start_tick(self, states: dict[str, ArmState]) -> Tick:
+        """The record of the cell before the first tick (no commands yet; not published):
+        what a viewer shows until the session runs."""
+        view = self.view()
+        arms = {}
+        for name in self.arm_names:
+            st = states[name]
+            g = self.backend.grippers[name].read_state()
+            w = self.compensation[name].external_wrench_world(
+                st.wrench_mount, self._meas_kin[name].T_world_ft()[:3, :3]
+            )
+            ctrl = self.controllers[name]
+            arms[name] = ArmTick(
+                name,
+                st.q,
+                view.T_world_tcp[name],
+                ctrl.mode,
+                g.width,
+                g.force_limit,
+                w,
+                math.nan,
+                None,
+                ctrl.admittance.gains,
+            )
+        measured = self.backend.tracks_parts
+        poses = dict(self._known)
+        return Tick(
+            self.t,
+            self.phase,
+            arms,
+            poses,
+            measured,
+            view,
+            self._selection,
+            None,
+            None,
+            self._release_force,
+            truth=GroundTruth(poses) if measured else None,
+        )
 
     # ------------------------------------------------------------------ helpers
 

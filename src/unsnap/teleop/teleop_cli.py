@@ -1,14 +1,17 @@
 """`unsnap teleop`: live teleoperation from a camera (or a recorded camera sequence) of the
-simulated cell, with the browser viewer by default, or of the hardware cell of a cell file
-(`--robot iiwa --gripper hande --cell FILE`: iiwa over FRI, Hand-E over Modbus), headless.
+simulated cell or of the hardware cell of a cell file (`--robot iiwa --gripper hande
+--cell FILE`: iiwa over FRI, Hand-E over Modbus), with the browser viewer by default.
 
 The session is paced to the wall clock (a human hand drives it); a finite recording that
 runs out, or a camera that fails, ends the session as "operator stream lost".
 
-On hardware the viewer is not offered: it draws the session's MuJoCo model and body poses,
-which a hardware session does not have (nothing tracks the parts). The hardware devices are
-built (and pyFRI looked for) before the camera is opened, and connected only once the
-camera has delivered its first frame, so the session's clock starts with the operator.
+The viewer draws from the session's Tick records only (viz/session_viewer.py): the arms at
+the joint angles the arms report, posed by the viewer's own model of the cell (on hardware
+built from the cell file's mounts and the assembly, `viz.scene_model.cell_model`), the
+parts where the session knows them (nominal on hardware: nothing tracks them). The hardware
+devices are built (and pyFRI looked for) before the camera is opened, and connected only
+once the camera has delivered its first frame, so the session's clock starts with the
+operator.
 """
 
 from __future__ import annotations
@@ -99,6 +102,18 @@ def run_realtime(
     return session.result(clock() - wall0)
 
 
+def viewer_model(session: Session, assembly: Any) -> Any:
+    """The model the viewer draws `session`'s cell from: the simulated cell's, or (on
+    hardware) one built from the arms' mounts and `assembly` (never stepped)."""
+    from unsnap.teleop.backend import SimBackend
+
+    if isinstance(session.backend, SimBackend):
+        return session.backend.cell.model
+    from unsnap.viz.scene_model import cell_model
+
+    return cell_model(session.backend.mounts, assembly)
+
+
 def camera_session_viewer(session: Session, viewer: Any, operator: CameraOperator) -> Any:
     """A `SessionViewer` whose frames also carry the camera image with the landmarks and
     the hand's 3D keypoints."""
@@ -160,7 +175,7 @@ def _report(result: SessionResult, operator: CameraOperator, echo: Callable[[str
         echo(f"peak mount force, {arm}: {f:.1f} N")
 
 
-def _hardware_cell(robot: str, gripper: str, cell: Path | None, headless: bool) -> HardwareCell:
+def _hardware_cell(robot: str, gripper: str, cell: Path | None) -> HardwareCell:
     """The devices of `--cell` for `--robot iiwa --gripper hande`, built, not connected;
     ConfigError / FRIBindingsMissingError name the option or field that is wrong."""
     from unsnap.teleop.hardware import HardwareCell, check_backends
@@ -175,8 +190,6 @@ def _hardware_cell(robot: str, gripper: str, cell: Path | None, headless: bool) 
             "the hardware needs --cell FILE, the hardware cell file (an example: "
             "EXAMPLE_CELL_YAML in src/unsnap/robots/cell_config.py)"
         )
-    if not headless:
-        problems.append("the viewer draws the simulated cell only: on hardware add --headless")
     if problems or cell is None:
         raise ConfigError("; ".join(problems))
     return HardwareCell.from_cell(cell, robot=robot, gripper=gripper)
@@ -207,9 +220,7 @@ def teleop(
         help="proposed (dual arm, hybrid), comparison (single arm, hybrid), baseline "
         "(single arm, position) or autotune (proposed with the impedance tuner).",
     ),
-    headless: bool = typer.Option(
-        False, "--headless", help="Run without the browser viewer (required on hardware)."
-    ),
+    headless: bool = typer.Option(False, "--headless", help="Run without the browser viewer."),
     port: int = typer.Option(8080, help="Viewer port (loopback)."),
     seed: int = typer.Option(
         0, min=0, help="Seed of the simulated cell's sensor noise (0 or more)."
@@ -249,8 +260,8 @@ def teleop(
     A recording folder plays at its recorded pace; its end ends the session.
 
     By default the simulated cell runs; --robot iiwa --gripper hande --cell FILE
-    drives the real arms and grippers of the cell file instead, headless (tested
-    against a fake FRI client and a simulated Hand-E only).
+    drives the real arms and grippers of the cell file instead (tested against a
+    fake FRI client and a simulated Hand-E only); the viewer shows either.
 
     Exit status: 0 the part came off; 1 the session failed (timeout, e-stop,
     overload, camera stream ended); 2 a usage error (option, camera, calibration,
@@ -262,7 +273,7 @@ def teleop(
     Example (recorded): unsnap teleop --camera runs/cam01 --headless --timeout 30
 
     Example (hardware): unsnap teleop --camera realsense --robot iiwa --gripper hande
-    --cell cell.yaml --headless
+    --cell cell.yaml
     """
     from unsnap.assembly.builtin import load_assembly_or_builtin
     from unsnap.experiments.methods import resolve_methods
@@ -291,7 +302,7 @@ def teleop(
             )
     else:
         try:  # before the camera: fail fast, and before touching any device
-            hw = _hardware_cell(robot, gripper, cell, headless)
+            hw = _hardware_cell(robot, gripper, cell)
         except UnsnapError as e:
             raise fail(str(e)) from None
     try:  # the assembly before the camera: a file that does not fit fails fast
@@ -334,7 +345,7 @@ def teleop(
             from unsnap.viz.viewer import Viewer
 
             viewer = Viewer(
-                session.cell.model,
+                viewer_model(session, asm),
                 hooks=hooks_from_assembly(asm),
                 translucent=(asm.target,),
                 port=port,

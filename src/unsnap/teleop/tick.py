@@ -33,7 +33,7 @@ class ArmTick(NamedTuple):
     step; wrench_world: (6,) external wrench at the mount [N, N m], gripper load
     compensated, world frame; mount_force: |F| at the mount as the monitors took it [N]
     (nan before they ran); command: the controller's output (joint command `q`, TCP
-    command `T_world_cmd`, status flags); gains: the admittance's (M, D, K), (6,) each,
+    command `T_world_cmd`, status flags), None in the record before the first tick; gains: the admittance's (M, D, K), (6,) each,
     in use [kg | kg m^2, N s/m | N m s/rad, N/m | N m/rad].
     """
 
@@ -45,7 +45,7 @@ class ArmTick(NamedTuple):
     gripper_force: float
     wrench_world: F64
     mount_force: float
-    command: ArmCommand
+    command: ArmCommand | None
     gains: tuple[F64, F64, F64]
 
 
@@ -70,7 +70,8 @@ class Tick(NamedTuple):
     """One control tick of a session.
 
     t: session time of the tick's start [s] (the state was read then); phase: after the
-    tick's logic and monitors; arms: name -> `ArmTick`; part_poses: part -> (4, 4) world
+    tick's logic and monitors (`Session.last_tick` before the first tick: the cell as the
+    session found it, never published); arms: name -> `ArmTick`; part_poses: part -> (4, 4) world
     pose as the session knows it, measured when `parts_measured` (a part the session has not
     read since stands where it was last read), else nominal (where the cell file and the
     assembly put it); view: the operator's screen (candidates, arrows, active arm, TCPs);

@@ -8,6 +8,7 @@ All poses are in the world frame unless a field says otherwise; quaternions are 
 
 from __future__ import annotations
 
+from collections.abc import Mapping
 from dataclasses import dataclass, field
 from typing import Any, Literal
 
@@ -231,7 +232,10 @@ class ViewerFrame:
     """Everything that changes from tick to tick.
 
     t: session time [s]; phase: the session phase name; bodies: MuJoCo body poses (robots and
-    parts are drawn from them), None keeps the last ones; arms: one status per arm;
+    parts are drawn from them), None keeps the last ones; joints: arm -> (7,) joint angles
+    [rad] and part_poses: part -> (4, 4) world pose: given instead of `bodies` (a frame made
+    from a session's Tick), the viewer poses its model from them and the arms' gripper
+    widths (`viz.poser`), never reading a simulator; arms: one status per arm;
     active_arm: the arm the operator drives; hand, camera: operator input (None = none);
     grasps: candidate sets (one per part/arm); directions: disassembly arrows;
     hooks_engaged: mate name -> still engaged (released hooks are drawn faded);
@@ -245,6 +249,8 @@ class ViewerFrame:
     t: float = 0.0
     phase: str = "idle"
     bodies: BodyPoses | None = None
+    joints: Mapping[str, F64] = field(default_factory=dict)
+    part_poses: Mapping[str, F64] = field(default_factory=dict)
     arms: tuple[ArmStatus, ...] = ()
     active_arm: str | None = None
     hand: HandView | None = None

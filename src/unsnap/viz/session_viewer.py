@@ -2,6 +2,14 @@
 session. The session never waits for the viewer: frames are built only when the viewer is
 due (its own rate), and the viewer draws them in its own thread.
 
+Frames are made from the session's `Tick` records only (`frame_of`): the arms from the
+joint angles, posed by the viewer's own kinematics of its model; the parts at the poses the
+session knows (measured in the simulator, nominal on hardware); the candidates, selection,
+arrows and hand target of the operator's view; the monitors' verdict. Nothing reads the
+session's internals or the simulator, so the simulated cell, the real one (`unsnap teleop
+--robot iiwa`) and a remote one draw the same way. The session's ground truth (hook states)
+is not drawn: the hooks show released once the session has seen the part come off.
+
 Controls, each handled by `SessionViewer.handle` (what a click ends in) in the session's
 thread, at the end of a tick:
 - E-STOP: the session's e-stop (every arm holds, the session fails as "operator e-stop").
@@ -30,10 +38,12 @@ from typing import Any
 import numpy as np
 
 from unsnap.geometry.se3 import transform_inverse
-from unsnap.teleop.phases import Failure, Phase
+from unsnap.models.hande import HANDE
+from unsnap.teleop.phases import Failure
 from unsnap.teleop.result import SessionResult
-from unsnap.teleop.session import T_FLANGE_TCP, Session
+from unsnap.teleop.session import Session
 from unsnap.teleop.tick import Tick
+from unsnap.teleop.view import Arrow, Candidate
 from unsnap.viz.controls import (
     ESTOP,
     IMPEDANCE,
@@ -51,7 +61,6 @@ from unsnap.viz.controls import (
 )
 from unsnap.viz.frame import (
     ArmStatus,
-    BodyPoses,
     DirectionView,
     GraspCandidates,
     HandView,
@@ -62,6 +71,9 @@ from unsnap.viz.frame import (
 _INFO_NOTE = re.compile(r"candidates reachable$")
 RESET_NOTE = "reset by the operator"
 PAUSE_POLL_S = 0.05  # [s] how often a paused session looks for the next command
+GHOST_OPENING = 0.01  # [m] jaw opening a ghost is drawn at when the candidate has none
+WORLD = "world"  # the part name of scene content given in the world frame
+T_TCP_FLANGE = transform_inverse(HANDE.T_flange_tcp())
 
 
 @dataclass(frozen=True)
@@ -95,18 +107,40 @@ def gains_of(p: ImpedanceParams) -> tuple[tuple[float, ...], tuple[float, ...], 
     )
 
 
-def result_line(session: Session) -> str | None:
-    """The banner's text once `session` has ended; None while it runs."""
-    if not session.phase.terminal:
+def result_line(tick: Tick, target_part: str) -> str | None:
+    """The banner's text once the session of `tick` has ended; None while it runs."""
+    if not tick.phase.terminal:
         return None
-    log = session.log
-    if log.failure is None:
-        rel = log.time_of(Phase.RELEASED)
+    v = tick.verdict
+    if v is None:
+        rel = tick.released_at
         off = "" if rel is None else f", released at {rel:.2f} s"
-        return f"SUCCESS: {session.config.target_part} taken off{off}"
-    note = log.transitions[-1].note if log.transitions else ""
-    why = f" ({note})" if note and note != log.failure.value else ""
-    return f"FAILED at {session.t:.2f} s: {log.failure.value}{why}"
+        return f"SUCCESS: {target_part} taken off{off}"
+    why = f" ({v.note})" if v.note and v.note != v.failure.value else ""
+    return f"FAILED at {tick.t:.2f} s: {v.failure.value}{why}"
+
+
+def candidates_view(candidates: tuple[Candidate, ...], arm: str) -> GraspCandidates:
+    """The operator view's candidates (TCP poses in the world) as ghosts in the world
+    frame (flange poses), for the arm that grasps them."""
+    n = len(candidates)
+    T = np.array([c.T_world_tcp @ T_TCP_FLANGE for c in candidates]).reshape(n, 4, 4)
+    opening = np.array([c.width or GHOST_OPENING for c in candidates], dtype=float)
+    quality = np.array([c.quality for c in candidates], dtype=float)
+    return GraspCandidates(WORLD, T, opening, quality, arm=arm)
+
+
+def arrows_view(arrows: tuple[Arrow, ...], part: str, peak_force: float) -> DirectionView:
+    """The operator view's disassembly arrows (world frame, chained) as one direction."""
+    steps = np.array([a.direction * a.length for a in arrows[:2]])
+    return DirectionView(
+        mate=f"{part} pull",
+        part=WORLD,
+        origin=arrows[0].start,
+        steps=steps,
+        kind="diagonal" if len(steps) >= 2 else "horizontal",
+        peak_force=float(peak_force),
+    )
 
 
 class SessionViewer:
@@ -142,34 +176,12 @@ class SessionViewer:
         self.session = session
         self.paused = False
         self.reset_requested = False
-        c = session.config
+        c = session.config  # static settings: names, limits, what the controls may do
         self.tunable = (c.hybrid and not c.autotune) if self._tunable is None else self._tunable
-        self._grasps: dict[str, GraspCandidates] = {}
-        for part, a in session.affordances.items():
-            n = len(a.quality)
-            opening = a.opening if a.opening is not None else np.full(n, 0.01)
-            arm = c.fixation_arm if part == c.fixation_part else c.disassembly_arm
-            self._grasps[part] = GraspCandidates(
-                part, a.T_part_gripper, opening, a.quality, arm=arm
-            )
-        self._directions = self._arrows()
-
-    def _arrows(self) -> tuple[DirectionView, ...]:
-        c = self.session.config
-        a = self.session.affordances[c.target_part]
-        if not a.arrows:
-            return ()
-        steps = np.array([ar.direction * ar.length for ar in a.arrows])
-        return (
-            DirectionView(
-                mate=f"{c.target_part} pull",
-                part=c.target_part,
-                origin=a.arrows[0].start,
-                steps=steps[:2],
-                kind="diagonal" if len(steps) >= 2 else "horizontal",
-                peak_force=float(a.peak_force),
-            ),
-        )
+        # the views of the last candidates / arrows (the session shares them across ticks)
+        self._cands: tuple[tuple[Candidate, ...], str, GraspCandidates | None] = ((), "", None)
+        self._arrows: tuple[tuple[Arrow, ...], DirectionView | None] = ((), None)
+        self._tick: Tick | None = session.last_tick
 
     def shown_controls(self) -> tuple[str, ...]:
         """The control groups this driver handles (the others are hidden)."""
@@ -187,10 +199,15 @@ class SessionViewer:
         if self.tunable:  # the sliders start at what the controller runs
             controls.show_impedance(self.running_impedance(), self._gains_note())
 
+    def _gains(self) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """The pulling arm's admittance (M, D, K) as the last Tick reports it."""
+        tick = self._tick
+        assert tick is not None, "the session has no record yet"
+        return tick.arms[self.session.config.disassembly_arm].gains
+
     def running_impedance(self) -> ImpedanceParams:
         """The pulling arm's admittance now, as slider values (x and rx axes)."""
-        arm = self.session.config.disassembly_arm
-        M, D, K = self.session.controllers[arm].admittance.gains
+        M, D, K = self._gains()
         return ImpedanceParams(
             mass=float(M[0]),
             stiffness=float(K[0]),
@@ -200,9 +217,9 @@ class SessionViewer:
             rot_damping_ratio=float(D[3] / (2.0 * math.sqrt(K[3] * M[3]))),
         )
 
-    def _gains_note(self) -> str:
+    def _gains_note(self, gains: tuple[Any, Any, Any] | None = None) -> str:
         arm = self.session.config.disassembly_arm
-        M, D, K = self.session.controllers[arm].admittance.gains
+        M, D, K = gains if gains is not None else self._gains()
         return (
             f"{arm} arm runs K {K[0]:.0f} N/m, D {D[0]:.0f} N s/m, M {M[0]:.1f} kg; "
             f"rot K {K[3]:.1f}, D {D[3]:.1f}, M {M[3]:.2f}"
@@ -239,28 +256,29 @@ class SessionViewer:
         arm = s.config.disassembly_arm
         applied, notes = clamp_impedance(params)
         M, D, K = gains_of(applied)
-        s.controllers[arm].admittance.set_gains(M, D, K)
-        change = ImpedanceChange(t=s.t, arm=arm, mass=M, damping=D, stiffness=K)
+        s.set_admittance(arm, M, D, K)
+        t = self._tick.t if self._tick is not None else 0.0
+        change = ImpedanceChange(t=t, arm=arm, mass=M, damping=D, stiffness=K)
         self.impedance_changes.append(change)
         self._notes = [
-            f"t={s.t:.2f}s {arm}: K {K[0]:.0f} N/m, D {D[0]:.0f} N s/m, M {M[0]:.1f} kg set"
+            f"t={t:.2f}s {arm}: K {K[0]:.0f} N/m, D {D[0]:.0f} N s/m, M {M[0]:.1f} kg set"
         ]
-        note = self._gains_note()
+        note = self._gains_note((np.array(M), np.array(D), np.array(K)))
         if notes:
             note = "⚠ " + "; ".join(notes) + "  \n" + note
         self.viewer.controls.show_impedance(applied, note)
         return change
 
     def _on_tick(self, tick: Tick) -> None:
-        session = self.session
+        self._tick = tick
         for cmd in self.viewer.commands.drain():
             self.handle(cmd)
         if self.viewer.commands.estop.is_set() and not self.reset_requested:
-            session.estop()
+            self.session.estop()
             self.paused = False
         if self.paused:
             self._hold_paused()
-        if self.viewer.due() or session.phase.terminal:
+        if self.viewer.due() or tick.phase.terminal:
             self.viewer.submit(self.frame())
 
     def _hold_paused(self) -> None:
@@ -316,57 +334,64 @@ class SessionViewer:
         self.viewer.submit(self.frame())
 
     def frame(self) -> ViewerFrame:
-        s = self.session
-        c = s.config
-        arms = []
-        for name in s.arm_names:
-            cmd = s._last_cmd.get(name)
-            w = s.last_wrenches.get(name, np.zeros(6))
-            arms.append(
-                ArmStatus(
-                    name=name,
-                    wrench=w,
-                    force_limit=c.monitors.mount_force_limit,
-                    torque_limit=c.monitors.mount_torque_limit,
-                    mode=str(cmd.status.mode).upper() if cmd is not None else "",
-                    gripper_width=s.cell.grippers[name].read_state().width,
-                )
+        """The frame of the last Tick this bridge got (before the first: the session's
+        record of the cell as it found it)."""
+        tick = self._tick
+        assert tick is not None, "the session has no record yet"
+        return self.frame_of(tick)
+
+    def frame_of(self, tick: Tick) -> ViewerFrame:
+        """What the viewer draws of `tick` (nothing else is read)."""
+        c = self.session.config
+        arms = tuple(
+            ArmStatus(
+                name=name,
+                wrench=a.wrench_world,
+                force_limit=c.monitors.mount_force_limit,
+                torque_limit=c.monitors.mount_torque_limit,
+                mode=str(a.mode).upper(),
+                gripper_width=a.gripper_width if np.isfinite(a.gripper_width) else None,
             )
-        grasps = []
-        active_part = s._part_for(s.active_arm)
-        for part, g in self._grasps.items():
-            in_reach = None
-            if part == active_part and s._selector is not None and s._selector.current is not None:
-                in_reach = s._selector.current.index
-            chosen = None
-            held = next((h for h in s._held.values() if h.part == part), None) or (
-                s._grasp if s._grasp is not None and s._grasp.part == part else None
-            )
-            if held is not None:
-                T_part = transform_inverse(s._T_part0[part])
-                T = T_part @ held.T_world_tcp @ transform_inverse(T_FLANGE_TCP)
-                d = np.linalg.norm(g.T_part_gripper[:, :3, 3] - T[:3, 3], axis=1)
-                chosen = int(np.argmin(d)) if len(d) else None
-            grasps.append(replace(g, in_reach=in_reach, chosen=chosen))
+            for name, a in tick.arms.items()
+        )
+        view = tick.view
+        grasps: tuple[GraspCandidates, ...] = ()
+        if view.candidates:
+            last, arm, g = self._cands
+            if last is not view.candidates or arm != view.active_arm or g is None:
+                g = candidates_view(view.candidates, view.active_arm)
+                self._cands = (view.candidates, view.active_arm, g)
+            grasps = (replace(g, in_reach=tick.selection.in_reach, chosen=tick.selection.chosen),)
+        directions: tuple[DirectionView, ...] = ()
+        if view.arrows:
+            last_arrows, d = self._arrows
+            if last_arrows is not view.arrows or d is None:
+                d = arrows_view(view.arrows, c.target_part, tick.release_force)
+                self._arrows = (view.arrows, d)
+            directions = (d,)
         hooks: dict[str, bool] = {}
-        if s.hook_truth is not None:
-            hooks = {k: v == "engaged" for k, v in s.hook_truth().states.items()}
+        if tick.released_at is not None:
+            # every drawn hook holds the part taken off (the shipped assemblies' do)
+            hooks = {h.mate: False for h in getattr(self.viewer.object, "hooks", ())}
         hand = None
-        if s.last_hand is not None:
-            T_hand = s.last_hand.T_world_target if s.last_hand.valid else None
-            hand = HandView(T_world_hand=T_hand, grip=float(s.last_hand.grip_closed), target=T_hand)
-        notes = tuple(n for n in s.notes if _INFO_NOTE.search(n)) + tuple(self._notes)
-        warnings = tuple(n for n in s.notes if not _INFO_NOTE.search(n))[-3:]
-        result = None if self.reset_requested else result_line(s)
+        if tick.hand is not None:
+            T_hand = tick.hand.T_world_target if tick.hand.valid else None
+            hand = HandView(
+                T_world_hand=T_hand, grip=float(tick.hand.grip_closed), target=tick.hand_target
+            )
+        notes = tuple(n for n in tick.notes if _INFO_NOTE.search(n)) + tuple(self._notes)
+        warnings = tuple(n for n in tick.notes if not _INFO_NOTE.search(n))[-3:]
+        result = None if self.reset_requested else result_line(tick, c.target_part)
         return ViewerFrame(
-            t=s.t,
-            phase=s.phase.value,
-            bodies=BodyPoses.capture(s.cell.data),
-            arms=tuple(arms),
-            active_arm=s.active_arm,
+            t=tick.t,
+            phase=tick.phase.value,
+            joints={name: a.q for name, a in tick.arms.items()},
+            part_poses=tick.part_poses,
+            arms=arms,
+            active_arm=view.active_arm,
             hand=hand,
-            grasps=tuple(grasps),
-            directions=self._directions,
+            grasps=grasps,
+            directions=directions,
             hooks_engaged=hooks,
             warnings=warnings,
             notes=notes,

@@ -27,11 +27,12 @@ from unsnap.errors import check_range
 from unsnap.viz.affordances import DirectionLayer, GraspLayer
 from unsnap.viz.backend import GuiBackend, SceneBackend
 from unsnap.viz.controls import CommandQueue, Controls, ImpedanceParams
-from unsnap.viz.frame import HookView, ViewerFrame
+from unsnap.viz.frame import BodyPoses, HookView, ViewerFrame
 from unsnap.viz.hud import Hud
 from unsnap.viz.memory import MemoryGui, MemoryScene
 from unsnap.viz.object import ObjectLayer, PartShape, part_names, shapes_from_model
 from unsnap.viz.operator import OperatorLayer
+from unsnap.viz.poser import CellPoser
 from unsnap.viz.robots import RobotLayer, arm_names, draw_world
 
 log = logging.getLogger(__name__)
@@ -88,10 +89,12 @@ class Viewer:
             self.hud = Hud(self.gui, arms=self.arms)
             self.controls = Controls(self.gui, self.commands, arms=self.arms, impedance=impedance)
             self.robots: RobotLayer | None = None
+            self.poser: CellPoser | None = None
             shapes = list(part_shapes)
             if model is not None:
                 draw_world(self.scene, model)
                 self.robots = RobotLayer(self.scene, model, arms=self.arms)
+                self.poser = CellPoser(model, self.arms)
                 shapes = shapes_from_model(model, self.parts) + shapes
             self.object = ObjectLayer(self.scene, shapes, translucent=translucent, hooks=hooks)
             self.grasps = GraspLayer(self.scene, max_shown=max_candidates_shown)
@@ -167,10 +170,19 @@ class Viewer:
         self.frames_drawn += 1
         return dt
 
+    def bodies_of(self, frame: ViewerFrame) -> BodyPoses | None:
+        """The body poses `frame` draws: its own `bodies`, or (a frame with joint angles or
+        part poses) the model posed from them."""
+        if self.poser is None or not (frame.joints or frame.part_poses):
+            return frame.bodies
+        widths = {a.name: a.gripper_width for a in frame.arms}
+        return self.poser.pose(frame.joints, widths, frame.part_poses)
+
     def _draw(self, frame: ViewerFrame, now: float) -> None:
-        if self.robots is not None and frame.bodies is not None:
-            self.robots.update(frame.bodies)
-        self.object.update(frame.bodies, frame.hooks_engaged)
+        bodies = self.bodies_of(frame)
+        if self.robots is not None and bodies is not None:
+            self.robots.update(bodies)
+        self.object.update(bodies, frame.hooks_engaged)
         pose = self.object.part_pose
         self.grasps.update(frame.grasps, pose)
         self.directions.update(frame.directions, pose)
