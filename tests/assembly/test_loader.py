@@ -13,6 +13,7 @@ import yaml
 
 from tests.assembly.factories import one_mate_doc, with_changes
 from unsnap.assembly import AssemblyMeshError, load_assembly, parse_assembly
+from unsnap.assembly.materials import DEFAULT_LOSS_FACTOR
 from unsnap.errors import ConfigError, MeshError, UnsnapError
 
 
@@ -189,6 +190,16 @@ def test_material_by_name_or_by_value(tmp_path: Path) -> None:
         _write(tmp_path, one_mate_doc(material={"base": "POM", "friction": 0.1}))
     ).mates[0]
     assert m.material.friction == 0.1 and m.material.youngs_modulus == 2.9e9
+    assert m.material.loss_factor == 0.03  # the base's
+    by_value = {"E": 2e9, "permissible_strain": 0.04, "friction": 0.3}
+    m = load_assembly(_write(tmp_path, one_mate_doc(material=by_value))).mates[0]
+    assert m.material.loss_factor == DEFAULT_LOSS_FACTOR
+    m = load_assembly(
+        _write(tmp_path, one_mate_doc(material={**by_value, "loss_factor": 0.08}))
+    ).mates[0]
+    assert m.material.loss_factor == 0.08
+    with pytest.raises(ConfigError, match=r"mates\[0\]\.material\.loss_factor.*\[0, 1\)"):
+        load_assembly(_write(tmp_path, one_mate_doc(material={**by_value, "loss_factor": 1.5})))
 
 
 def test_file_level_errors(tmp_path: Path) -> None:

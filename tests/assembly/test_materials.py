@@ -14,6 +14,10 @@ def test_table_has_the_five_materials_with_plausible_values() -> None:
         assert 0.5e9 < m.youngs_modulus < 3e11
         assert 0.001 < m.permissible_strain < 0.1
         assert 0.0 < m.friction < 1.0
+    # the material's own damping: PP (glass transition near 0 C) is the lossiest, the
+    # glassy ABS blends and steel far less
+    loss = {k: m.loss_factor for k, m in MATERIALS.items()}
+    assert loss["spring steel"] < 0.01 < loss["ABS"] <= loss["POM"] < loss["PP"] < 0.2
     # the plastics are far more compliant and far more stretchable than spring steel
     steel = MATERIALS["spring steel"]
     assert all(
@@ -44,6 +48,8 @@ def test_lookup_is_case_insensitive_and_unknown_names_list_the_known() -> None:
         ({"youngs_modulus": 0.0}, "material.E"),
         ({"permissible_strain": 1.2}, "material.permissible_strain"),
         ({"friction": -0.1}, "material.friction"),
+        ({"loss_factor": 1.0}, "material.loss_factor"),
+        ({"loss_factor": float("nan")}, "material.loss_factor"),
     ],
 )
 def test_material_checks_its_values(kw: dict[str, float], field: str) -> None:

@@ -76,3 +76,42 @@ def test_a_reach_a_joint_limit_stops_is_not_followed(arm) -> None:
     assert reachability.converge(ik, q_a, b)[0]  # the end alone is reachable
     kin.update(q_a)
     assert not reachability.follows(ik, q_a, kin.T_world_tcp().copy(), b)
+
+
+def test_a_fast_reach_is_followed_as_the_limiter_shapes_it(arm, monkeypatch) -> None:
+    """A hand that is at the goal at once: the controller's Cartesian limiter turns the
+    gripper at its angular limit and moves it at its linear one, so the turn ends long
+    before the travel and the arm takes another path through joint space than a slow
+    reach along the line. Here the slow reach keeps 4 deg from every joint limit, the
+    limited one comes closer: the candidate is not shown."""
+    from unsnap.control.cartesian_limiter import CartesianLimits
+    from unsnap.control.fast_so3 import exp_rotvec
+    from unsnap.control.ik import DifferentialIK
+
+    kin, q, _ = arm
+    ik = DifferentialIK(kin)
+    kin.update(q)
+    T_now = kin.T_world_tcp().copy()
+    goal = T_now.copy()
+    goal[:3, 3] += (0.192, -0.136, -0.032)
+    goal[:3, :3] = np.asarray(exp_rotvec(0.236, -1.445, 0.262)).dot(T_now[:3, :3])
+    assert reachability.converge(ik, q, goal)[0]
+    lo, hi = ik.joint_bounds
+
+    def closest(targets, steps: int) -> float:
+        """The smallest distance of any joint to the IK's range on the way [rad]."""
+        qq, least = q.copy(), np.inf
+        for T in targets:
+            for _ in range(steps):
+                qq = ik.step(qq, T, reachability.FOLLOW_DT, q).q
+            least = min(least, float(np.min(qq - lo)), float(np.min(hi - qq)))
+        return least
+
+    reach = reachability.MinJerkReach(T_now, goal, 0.0, 1.0)
+    slow = closest((reach(i / 60) for i in range(1, 61)), reachability.FOLLOW_STEPS)
+    fast = closest(reachability._limited_reach(T_now, goal, CartesianLimits()), 1)
+    assert slow > reachability.FOLLOW_JOINT_MARGIN > fast
+    assert not reachability.follows(ik, q, T_now, goal)
+    # judged by the slow reach alone it would be shown
+    monkeypatch.setattr(reachability, "_limited_reach", lambda *a: iter(()))
+    assert reachability.follows(ik, q, T_now, goal)

@@ -44,6 +44,8 @@ from dataclasses import dataclass
 from functools import cached_property
 from typing import TYPE_CHECKING, NamedTuple
 
+from unsnap.assembly.materials import DEFAULT_LOSS_FACTOR
+
 if TYPE_CHECKING:
     from unsnap.assembly.model import SnapFitMate
 
@@ -153,7 +155,8 @@ def min_pull_force(P: float, mu: float, return_angle: float, coupling: float = 1
 @dataclass(frozen=True)
 class SnapFitMechanics:
     """The numbers of one cantilever hook. Lengths [m], angles [rad], E [Pa], k_t, k_a [N/m],
-    k_r [N m/rad]; inf stiffness = rigid root."""
+    k_r [N m/rad]; inf stiffness = rigid root; loss_factor: the material's tan delta [-]
+    (the beam's own damping; the quasi-static law does not use it)."""
 
     length: float
     thickness: float
@@ -167,6 +170,7 @@ class SnapFitMechanics:
     k_t: float = math.inf
     k_a: float = math.inf
     k_r: float = math.inf
+    loss_factor: float = DEFAULT_LOSS_FACTOR
 
     @classmethod
     def from_mate(cls, mate: SnapFitMate) -> SnapFitMechanics:
@@ -184,6 +188,7 @@ class SnapFitMechanics:
             k_t=mate.root.k_t,
             k_a=mate.root.k_a,
             k_r=mate.root.k_r,
+            loss_factor=m.loss_factor,
         )
 
     @cached_property

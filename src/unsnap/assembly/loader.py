@@ -18,7 +18,7 @@ import yaml
 from pydantic import ValidationError
 
 from unsnap.assembly.generators import GeneratorContext, get_generator
-from unsnap.assembly.materials import Material, material_by_name
+from unsnap.assembly.materials import DEFAULT_LOSS_FACTOR, Material, material_by_name
 from unsnap.assembly.model import Assembly, Part, RootCompliance, SnapFitMate
 from unsnap.assembly.schema import AssemblySpec, MaterialSpec, MateSpec, PartSpec, PrimitiveSpec
 from unsnap.errors import ConfigError, MeshError, check_range
@@ -152,6 +152,19 @@ def _material(spec: str | MaterialSpec, *, source: str, field: str) -> Material:
         source=source,
     )
     check_range(values["friction"], field=f"{field}.friction", low=0, high=10, source=source)
+    # optional: a base material's, else a glassy engineering thermoplastic's
+    loss = spec.loss_factor
+    if loss is None:
+        loss = base.loss_factor if base is not None else DEFAULT_LOSS_FACTOR
+    check_range(
+        float(loss),
+        field=f"{field}.loss_factor",
+        low=0,
+        high=1,
+        high_inclusive=False,
+        source=source,
+    )
+    values["loss_factor"] = float(loss)
     name = spec.name or (f"{base.name} (modified)" if base else "custom")
     return Material(name, **values)
 

@@ -63,6 +63,7 @@ class MaterialSpec(_Strict):
     E: float | None = None
     permissible_strain: float | None = None
     friction: float | None = None
+    loss_factor: float | None = None
 
 
 class RootSpec(_Strict):

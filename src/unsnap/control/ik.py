@@ -189,6 +189,12 @@ class DifferentialIK:
         d = c.diagonal().tolist()
         return Jw.T.dot(y) + z, d[0] * d[1] * d[2] * d[3] * d[4] * d[5]
 
+    @property
+    def joint_bounds(self) -> tuple[F64, F64]:
+        """(lower, upper) (n,) [rad]: the joint range the IK keeps to (the limits less the
+        margin)."""
+        return self._lo.copy(), self._hi.copy()
+
     def step(
         self,
         q: ArrayLike,

@@ -275,6 +275,7 @@ class Session:
                 pregrasp_distance=self.config.pregrasp_distance,
                 rom=ctrl.rom.config,
                 control_period=ctrl.dt,
+                limits=ctrl.safety.config.limits,
             )
             self.notes.append(
                 f"{arm}: {int(mask.sum())} of {len(mask)} {part} candidates reachable"

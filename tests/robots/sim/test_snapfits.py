@@ -347,6 +347,57 @@ def test_the_cover_comes_off_at_the_predicted_force_and_not_at_half(
     assert F is None and all(s is HookState.ENGAGED for s in sf.states.values())
 
 
+def _driven_pull(builtin, modes, estimate, speed: float, **law) -> float:
+    """Pull the free cover off as an arm does: the estimate's pull point on a stiff spring
+    (2e4 N/m, critically damped) whose anchor moves at `speed` [m/s] along the estimate,
+    the orientation held by a torsion spring. Returns the release force the monitors
+    read: the largest pull of the hooks and the weight against the direction [N]."""
+    m, d = _assembly_model(builtin, cover_joint="free")
+    sf = SnapFitForces.from_assembly(
+        m, d, builtin, hook_body="front_cover", catch_body="housing", lateral=modes, **law
+    )
+    bid = m.body("front_cover").id
+    u = estimate.direction.direction_world
+    start = estimate.direction.pull_point_world.copy()
+    p_local = d.xmat[bid].reshape(3, 3).T @ (start - d.xpos[bid])
+    mass = builtin.part("front_cover").mass
+    k, c = 2e4, 2.0 * math.sqrt(2e4 * mass)
+    R0 = d.xmat[bid].reshape(3, 3).copy()
+    weight = mass * m.opt.gravity
+    peak = 0.0
+    while not sf.all_released and d.time < 0.05 / speed:
+        p = d.xpos[bid] + d.xmat[bid].reshape(3, 3) @ p_local
+        F = k * (start + speed * d.time * u - p) + c * (speed * u - d.qvel[:3])
+        R = d.xmat[bid].reshape(3, 3)
+        w = R0 @ R.T  # the turn back to the start, as a small rotation vector
+        back = 0.5 * np.array([w[2, 1] - w[1, 2], w[0, 2] - w[2, 0], w[1, 0] - w[0, 1]])
+        d.xfrc_applied[bid, :3] = F
+        d.xfrc_applied[bid, 3:] = np.cross(p - d.xipos[bid], F) + 50.0 * back
+        sf.apply()
+        mujoco.mj_step(m, d)
+        peak = max(peak, float(-(u @ (np.asarray(sf.total_force_world_floats) + weight))))
+    assert sf.all_released and not sf.any_damaged
+    return peak
+
+
+def test_a_driven_pull_releases_at_the_predicted_force_at_any_pull_speed(
+    builtin, modes, estimate
+) -> None:
+    """The hook's spring damps with its material (loss factor / 2, ABS: 0.0075), so the
+    release force an arm measures is the quasi-static one at a slow and at a brisk pull
+    (measured: -6 % at 5 mm/s, +2 % at 40 mm/s). Damped like the penalty springs (ratio 1
+    against the cover's mass) the brisk pull needs 17 % more: a dashpot no polymer beam
+    has."""
+    law = {"stiffness": 20000.0, "damping_ratio": 1.0}
+    F_pred = estimate.direction.peak_force
+    slow = _driven_pull(builtin, modes, estimate, 0.005, **law)
+    brisk = _driven_pull(builtin, modes, estimate, 0.04, **law)
+    assert slow == pytest.approx(F_pred, rel=0.10)
+    assert brisk == pytest.approx(F_pred, rel=0.10)
+    dashpot = _driven_pull(builtin, modes, estimate, 0.04, hook_damping_ratio=1.0, **law)
+    assert dashpot > 1.12 * F_pred
+
+
 def test_the_free_cover_comes_off_along_the_estimate(builtin, modes, estimate) -> None:
     # no orientation held: the cover may also turn; it still comes off at the predicted force
     d = estimate.direction

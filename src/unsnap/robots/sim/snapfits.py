@@ -210,7 +210,12 @@ class SnapFitForces:
     lateral: each mate's resolved mode, "guided" or "free" (see `resolve_lateral_modes`).
     stiffness: penalty stiffness [N/m] of the seat, guide, face and stops (default: a stable
         value for the bodies' masses and the time step); friction_stiffness likewise.
-    damping_ratio: of the penalty springs and of the hook springs [-].
+    damping_ratio: of the penalty springs (seat, guide, return face, side stops) [-]: a
+        numerical choice that keeps the stiff explicit springs from ringing.
+    hook_damping_ratio: of each hook's own spring (its beam bending) [-]; None: the hook
+        material's, loss factor / 2 (`assembly.materials`). The beam damps with its
+        material, not with the part's mass: a larger value adds a rate-dependent force to
+        every pull, which the quasi-static release force does not have.
 
     The current relative pose of the two bodies is taken as the assembled one (all hooks
     engaged); `reset()` takes it again.
@@ -229,6 +234,7 @@ class SnapFitForces:
         stiffness: float | None = None,
         friction_stiffness: float | None = None,
         damping_ratio: float = 0.3,
+        hook_damping_ratio: float | None = None,
         side_play: float = WINDOW_SIDE_PLAY,
     ):
         if not mates:
@@ -280,7 +286,10 @@ class SnapFitForces:
         )
         self._c_stiff = 2.0 * damping_ratio * math.sqrt(self.stiffness * m_eff / n)
         self._c_soft = [
-            2.0 * damping_ratio * math.sqrt(m_eff / (n * k.compliance)) for k in self.mechs
+            2.0
+            * (0.5 * k.loss_factor if hook_damping_ratio is None else hook_damping_ratio)
+            * math.sqrt(m_eff / (n * k.compliance))
+            for k in self.mechs
         ]
         self.side_play = float(side_play)
         # bodies that are neither free nor static read data.xpos, which mj_step leaves one
