@@ -4,10 +4,11 @@ parts (ellipsoid, torus, scan-like blobs; `grasp_shapes`) and rounded boxes of a
 % of grasps with both normals inside the mu = 0.4 and 0.5 cones, the cached-lookup time;
 with --physics N the fraction of the N best (distinct pairs) that hold in the shake on the
 part's convex decomposition and the AUC of the quality score for predicting hold over the
-shaken grasps. Ends with how planning time grows with the face count (slope of log time vs
-log faces; 1 = linear).
+shaken grasps; with --physics-all M also how many of the best M distinct pairs of a curved
+part hold at all (the bound on the top N's fraction). Ends with how planning time grows
+with the face count (slope of log time vs log faces; 1 = linear) and a table of all parts.
 
-Run: python benchmarks/grasps.py [--repeat 3] [--physics 20]
+Run: python benchmarks/grasps.py [--repeat 3] [--physics 20 [--physics-all 100]]
 """
 
 from __future__ import annotations
@@ -84,13 +85,23 @@ def main() -> None:
     ap.add_argument("--repeat", type=int, default=3, help="runs per case; the median is shown")
     ap.add_argument("--physics", type=int, default=0, help="lift-and-shake the N best per case")
     ap.add_argument(
-        "--hold-weight",
+        "--physics-all",
+        type=int,
+        default=0,
+        help="also shake the best grasp of each of up to N distinct pairs per curved part: how "
+        "many of its pairs can hold at all (the bound on the top-k's hold fraction)",
+    )
+    ap.add_argument(
+        "--curved-hold-weight",
         type=float,
-        default=8.0,
-        help="weight of the hold term in the quality (the planner's default is 0; 8 ranks by it)",
+        default=None,
+        help="weight of the hold term on curved surfaces (default: the planner's, "
+        f"{ScoreWeights().curved_hold:g}; 0 ranks curved pairs as flat ones)",
     )
     args = ap.parse_args()
-    cfg = GraspPlannerConfig(weights=ScoreWeights(hold=args.hold_weight))
+    cfg = GraspPlannerConfig()
+    if args.curved_hold_weight is not None:
+        cfg = GraspPlannerConfig(weights=ScoreWeights(curved_hold=args.curved_hold_weight))
 
     rows = []
     shaken: list[tuple[float, bool]] = []
@@ -104,18 +115,34 @@ def main() -> None:
             runs.append((time.perf_counter() - t0, gs))
         wall = statistics.median(r[0] for r in runs)
         gs = min(runs, key=lambda r: abs(r[0] - wall))[1]
-        planner = GraspPlanner()
+        planner = GraspPlanner(cfg)
         planner.plan(mesh, obstacles=obstacles)
         t0 = time.perf_counter()
         planner.plan(mesh, obstacles=obstacles)
         cached = time.perf_counter() - t0
         c = gs.meta["counts"]
-        rows.append((name, len(mesh.faces), wall, gs, cached))
+        row: dict[str, Any] = {
+            "name": name,
+            "faces": len(mesh.faces),
+            "time": wall,
+            "grasps": gs.n_grasps,
+            "pairs": c["distinct_pairs"],
+            "cone": in_cone(gs, 0.4),
+            "hold": float("nan"),
+            "auc": float("nan"),
+            "bound": "",
+        }
+        rows.append(row)
         print(f"\n{name}: {len(mesh.faces)} faces, {len(obstacles)} obstacles")
         print(
             f"  {wall * 1e3:8.1f} ms (median of {args.repeat}), {gs.n_grasps} grasps kept of "
             f"{c['collision_free']} collision-free / {c['poses']} poses from {c['pairs']} pairs, "
-            f"{c['samples']} samples at {c['spacing_m'] * 1e3:.1f} mm"
+            f"{c['samples']} samples ({c['samples_surface']} on curved faces)"
+        )
+        print(
+            f"  pairs: {c['antipodal_pairs']} antipodal, {c['rejected_patch']} failed the pad "
+            f"patch test, {c['merged_repeats']} repeats merged, {c['pairs_on_curved_surface']} "
+            "on a curved surface"
         )
         print(
             f"  {c['poses'] / wall:10.0f} poses/s   {c['collision_free'] / wall:8.0f} collision-free/s   "
@@ -142,12 +169,22 @@ def main() -> None:
             best = gs.top(args.physics)
             held = [t.held for t in trials]
             shaken.extend(zip(best.quality, held, strict=True))
+            row["hold"], row["auc"] = frac, auc(best.quality, held)
             print(
                 f"  physics: {sum(held)}/{len(trials)} of the best distinct grasps held "
-                f"({frac:.0%}); quality AUC for hold {auc(best.quality, held):.2f}"
+                f"({frac:.0%}); quality AUC for hold {row['auc']:.2f}"
             )
+            if args.physics_all and c["pairs_on_curved_surface"]:
+                n = min(args.physics_all, c["distinct_pairs"])
+                _, every = hold_fraction(mesh, gs, top=n)
+                k = sum(t.held for t in every)
+                row["bound"] = f"{k}/{n}"
+                print(
+                    f"  of its {n} best distinct pairs {k} hold: the top {args.physics} can hold "
+                    f"at most {min(k, args.physics)}/{min(n, args.physics)}"
+                )
 
-    gen = [(f, w) for n, f, w, _, _ in rows if n.startswith("rounded")]
+    gen = [(r["faces"], r["time"]) for r in rows if r["name"].startswith("rounded")]
     if len(gen) >= 2:
         x = np.log([f for f, _ in gen])
         y = np.log([w for _, w in gen])
@@ -163,11 +200,21 @@ def main() -> None:
             f"\nquality vs hold over all {len(shaken)} shaken grasps: AUC {auc(q, h):.2f}, "
             f"held {np.mean(h):.0%}"
         )
-    cover = [r for r in rows if r[0].startswith("cover")]
+    cover = [r for r in rows if r["name"].startswith("cover")]
     if cover:
-        w = cover[0][2]
+        w = cover[0]["time"]
         print(
             f"cover: {w * 1e3:.0f} ms = {w:.2f} of the 1 s aim ({'met' if w < 1.0 else 'NOT met'})"
+        )
+    top = args.physics or 20
+    print(
+        f"\n{'part':24s} {'faces':>6s} {'time ms':>8s} {'grasps':>6s} {'pairs':>5s} "
+        f"{'in cone':>7s} {f'hold top {top}':>11s} {'AUC':>5s} {'can hold':>8s}"
+    )
+    for r in rows:
+        print(
+            f"{r['name']:24s} {r['faces']:6d} {r['time'] * 1e3:8.0f} {r['grasps']:6d} "
+            f"{r['pairs']:5d} {r['cone']:7.0%} {r['hold']:11.0%} {r['auc']:5.2f} {r['bound']:>8s}"
         )
 
 

@@ -176,3 +176,20 @@ def test_physics_with_convex_hull_shakes_a_non_convex_part(tmp_path):
     )
     assert r.exit_code == 0, r.output
     assert "physics: 1/1 held" in r.output or "physics: 0/1 held" in r.output
+
+
+def test_no_grasps_names_the_pad_patch_or_the_hold_filter():
+    from unsnap.affordance.grasp_cli import why_no_grasps
+    from unsnap.affordance.grasp_shapes import ellipsoid
+    from unsnap.affordance.grasps import GraspPlannerConfig, plan_grasps
+    from unsnap.models.hande import HANDE
+
+    part = ellipsoid()
+    for cfg, says in (
+        (GraspPlannerConfig(min_hold_probability=1.0), "none is predicted to hold"),
+        (GraspPlannerConfig(min_patch_radius=0.02), "at none do both finger pads meet"),
+    ):
+        counts = plan_grasps(part, config=cfg).meta["counts"]
+        assert counts["pairs"] == 0 < counts["antipodal_pairs"], counts
+        why = why_no_grasps(part, counts, config=cfg, gripper=HANDE, table=False, others=0)
+        assert says in why, why

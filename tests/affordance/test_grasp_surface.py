@@ -1,6 +1,8 @@
 """Contacts from the surface itself: curved, finely tessellated parts get grasps with the
-default settings, every one antipodal by an independent check; the pad-patch test and the
-support points behave as a flat pad does on planes and spheres."""
+default settings, every one antipodal by an independent check, on at least 50 distinct
+contact pairs, with both pads through the planned contacts; a ring is also grasped across
+its hole; the pad-patch test and the support points behave as a flat pad does on planes and
+spheres."""
 
 from __future__ import annotations
 
@@ -13,6 +15,7 @@ import trimesh
 from unsnap.affordance.grasp_shapes import blob, ellipsoid, torus
 from unsnap.affordance.grasp_surface import SurfaceCloud
 from unsnap.affordance.grasps import GraspPlannerConfig, plan_grasps
+from unsnap.models.hande import HANDE
 
 CURVED = {"ellipsoid": ellipsoid, "torus": torus, "blob": lambda: blob(0)}
 
@@ -49,6 +52,36 @@ def test_curved_grasps_lie_inside_the_friction_cone(curved, name):
     c1, c2 = closest_point_cosines(mesh, gs.contacts)
     cos_cone = math.cos(math.atan(GraspPlannerConfig().friction_coefficient))
     assert np.all(c1 >= cos_cone - 1e-9) and np.all(c2 >= cos_cone - 1e-9)
+
+
+@pytest.mark.parametrize("name", ["ellipsoid", "blob"])
+def test_curved_parts_get_50_distinct_contact_pairs(curved, name):
+    _, gs = curved[name]
+    assert gs.meta["counts"]["distinct_pairs"] >= 50, gs.meta["counts"]
+
+
+@pytest.mark.parametrize("name", list(CURVED))
+def test_both_pads_pass_through_the_planned_contacts(curved, name):
+    # the gripper closes along the near contact's inward normal: in its frame the -x pad's
+    # plane holds contact 0 and the +x pad's contact 1, both inside the pad, and one of the
+    # two contacts faces its pad squarely (on a curved part the other touches off the axis)
+    _, gs = curved[name]
+    Tinv = np.linalg.inv(gs.T_part_gripper)
+    c = np.einsum("nij,nkj->nki", Tinv[:, :3, :3], gs.contacts) + Tinv[:, None, :3, 3]
+    np.testing.assert_allclose(c[:, 0, 0], -gs.width / 2, atol=1e-8)
+    np.testing.assert_allclose(c[:, 1, 0], gs.width / 2, atol=1e-8)
+    assert np.abs(c[..., 1]).max() <= HANDE.finger_half[1]
+    assert np.abs(c[..., 2] - HANDE.tcp_offset).max() <= HANDE.pad_depth / 2
+    x = gs.T_part_gripper[:, :3, 0]
+    square = np.abs(np.einsum("nkj,nj->nk", gs.normals, x)).max(axis=1)
+    assert square.min() > 1 - 1e-9
+
+
+def test_a_ring_is_grasped_across_its_tube_and_across_its_hole(curved):
+    _, gs = curved["torus"]
+    w = gs.unique().width
+    assert np.any(np.abs(w - 0.014) < 0.0005)  # across the 14 mm tube
+    assert np.any(w > 0.039)  # from outside, over the hole: 2 * (13 + 7) mm
 
 
 def test_facets_alone_find_nothing_on_a_scan_like_blob():

@@ -5,6 +5,7 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass
+from typing import Literal, overload
 
 import numpy as np
 from numpy.typing import NDArray
@@ -42,7 +43,10 @@ def antipodal_mask(p1: F64, n1: F64, p2: F64, n2: F64, mu: float) -> NDArray[np.
 @dataclass(frozen=True)
 class ContactPairs:
     """Antipodal pairs. p1, n1, p2, n2: (n, 3) contacts [m] and outward normals; face1,
-    face2: (n,) faces; sample: (n,) index of the sample that produced each pair."""
+    face2: (n,) faces; sample: (n,) index of the sample that produced each pair; axis:
+    (n, 3) unit closing axis, the direction finger 1 pushes (the pads lie perpendicular to
+    it); None means along p1 -> p2. On a curved part the two pads touch where the surface
+    stands out most along the axis, so the contacts need not lie on one line along it."""
 
     p1: F64
     n1: F64
@@ -51,16 +55,35 @@ class ContactPairs:
     face1: I64
     face2: I64
     sample: I64
+    axis: F64 | None = None
 
     def __len__(self) -> int:
         return len(self.p1)
 
     @property
+    def closing_axis(self) -> F64:
+        """(n, 3) unit closing axes."""
+        if self.axis is not None:
+            return self.axis
+        d = self.p2 - self.p1
+        return d / np.maximum(np.linalg.norm(d, axis=1, keepdims=True), 1e-15)
+
+    @property
     def width(self) -> F64:
-        return np.linalg.norm(self.p2 - self.p1, axis=1)
+        """(n,) pad separation at the contacts along the closing axis [m]."""
+        return ((self.p2 - self.p1) * self.closing_axis).sum(axis=1)
 
     def take(self, idx: NDArray[np.int64] | NDArray[np.bool_]) -> ContactPairs:
-        return ContactPairs(*(getattr(self, f)[idx] for f in self.__dataclass_fields__))
+        return ContactPairs(
+            self.p1[idx],
+            self.n1[idx],
+            self.p2[idx],
+            self.n2[idx],
+            self.face1[idx],
+            self.face2[idx],
+            self.sample[idx],
+            None if self.axis is None else self.axis[idx],
+        )
 
 
 def find_pairs(
@@ -88,14 +111,24 @@ def find_pairs(
     return ContactPairs(points[idx], normals[idx], p2[idx], n2[idx], faces[idx], face2[idx], idx)
 
 
-def dedupe_pairs(pairs: ContactPairs, *, radius: float, angle_deg: float = 10.0) -> ContactPairs:
+@overload
+def dedupe_pairs(
+    pairs: ContactPairs, *, radius: float, angle_deg: float = ..., index: Literal[False] = ...
+) -> ContactPairs: ...
+@overload
+def dedupe_pairs(
+    pairs: ContactPairs, *, radius: float, angle_deg: float = ..., index: Literal[True]
+) -> I64: ...
+def dedupe_pairs(
+    pairs: ContactPairs, *, radius: float, angle_deg: float = 10.0, index: bool = False
+) -> ContactPairs | I64:
     """Drop pairs that repeat another (the same two contacts, possibly found from the other
-    side): midpoints within `radius` [m] and axes within `angle_deg` up to sign."""
+    side): midpoints within `radius` [m] and closing axes within `angle_deg` up to sign.
+    With `index`, the indices of the pairs kept instead."""
     if len(pairs) < 2:
-        return pairs
+        return np.arange(len(pairs), dtype=np.int64) if index else pairs
     mid = 0.5 * (pairs.p1 + pairs.p2)
-    axis = pairs.p2 - pairs.p1
-    axis /= np.maximum(np.linalg.norm(axis, axis=1, keepdims=True), 1e-15)
+    axis = pairs.closing_axis
     cand = cKDTree(mid).query_pairs(radius, output_type="ndarray")
     keep = np.ones(len(pairs), dtype=bool)
     if len(cand):
@@ -103,4 +136,5 @@ def dedupe_pairs(pairs: ContactPairs, *, radius: float, angle_deg: float = 10.0)
             math.radians(angle_deg)
         )
         keep[cand[same].max(axis=1)] = False
-    return pairs.take(np.flatnonzero(keep))
+    kept = np.flatnonzero(keep)
+    return kept if index else pairs.take(kept)

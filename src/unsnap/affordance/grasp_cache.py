@@ -23,7 +23,7 @@ import trimesh
 from unsnap.affordance.grasp_set import GraspSet
 from unsnap.errors import ConfigError
 
-PLANNER_VERSION = "1"
+PLANNER_VERSION = "2"
 
 
 def default_cache_dir() -> Path:

@@ -90,6 +90,20 @@ def why_no_grasps(
             f"{config.boundary_margin * 1e3:.3g} mm margin to its edges"
         )
     lo, hi = config.width_limits(gripper.stroke)
+    if not counts.get("pairs") and counts.get("antipodal_pairs"):
+        found = counts["antipodal_pairs"]
+        if counts.get("rejected_unlikely_hold"):
+            return (
+                f"{found} pairs lie inside the friction cone, but none is predicted to hold "
+                f"with probability {config.min_hold_probability:g} (min_hold_probability): "
+                "the squeeze would turn the part between the pads; lower it"
+            )
+        return (
+            f"{found} pairs lie inside the friction cone, but at none do both finger pads "
+            f"meet the surface within patch_tolerance {config.patch_tolerance * 1e3:.3g} mm "
+            f"and over min_patch_radius {config.min_patch_radius * 1e3:.3g} mm: the surface "
+            "stands out beside the contacts or ends in a ridge"
+        )
     if not counts.get("pairs"):
         if ext[0] > hi:
             return (

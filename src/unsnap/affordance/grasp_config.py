@@ -25,13 +25,14 @@ class ScoreWeights:
     center_of_mass: closeness of the grasp axis to the part's centre of mass.
     facet_area: contact facets at least as large as a finger pad.
     approach: approach direction close to `GraspPlannerConfig.preferred_approach`.
-    hold: the predicted probability of holding through the physics check's shake
-        (`grasp_hold`, calibrated on generated curved parts). Off by default: on the
-        built-in, thin-walled cover (outside what it was calibrated on) a weight of 8 moved
-        the session's grasp to ones that pull harder (proposed method, seeds 0-9: the
-        pulling arm's peak mount force 86 +- 8 N -> 97 +- 17 N, seed 1 71 -> 139 N of the
-        150 N limit). Give it a weight (8 ranks by it, the others break its ties) for
-        curved parts, or filter with `GraspPlannerConfig.min_hold_probability`.
+    hold: weight of the predicted probability of holding through the physics check's shake
+        (`grasp_hold`: squeeze stability, calibrated on generated curved parts) for pairs
+        whose contacts both lie on planar facets. Off by default: there the term is ~1
+        (a flat pad on a flat face cannot turn without lifting its rim), and the built-in
+        cover's grasps, all on planar facets, keep the ranking the session was verified on.
+    curved_hold: its weight for pairs with a contact on a curved surface (no planar facet):
+        8 ranks them by it, the other terms break its ties. On the generated curved parts
+        the ranking by the other terms alone put grasps that roll in the shake first.
     """
 
     alignment: float = 1.0
@@ -39,6 +40,7 @@ class ScoreWeights:
     facet_area: float = 0.5
     approach: float = 0.25
     hold: float = 0.0
+    curved_hold: float = 8.0
 
     def __post_init__(self) -> None:
         for f in dataclasses.fields(self):
@@ -62,15 +64,16 @@ class GraspPlannerConfig:
     surface_samples: also sample the faces that no planar facet covers (curved and finely
         tessellated surfaces), area-weighted.
     surface_spacing: target distance between those samples; finer than `sample_spacing`
-        because on a curved surface only contacts near the pad's support point pass the
-        pad-patch test [m].
+        because on a curved surface a pair is set by its closing axis, and only a few
+        samples per 10 deg of normal (the distinct-pair rule, `grasp_diversity`) find a far
+        contact that passes the cone and pad-patch tests. On the generated curved parts
+        2.5 mm gave 21-63 distinct pairs, 1 mm 38-88 in about twice the time (the built-in
+        cover's grasps are the same at either) [m].
     patch_tolerance: the pad-patch test's allowance: within the pad's footprint about a
         contact (a disc of the pad's half width, perpendicular to the squeeze), no surface
         point may stand out beyond the pad plane by more than this (pad compliance) [m].
     min_hold_probability: pairs whose predicted probability of holding through the
-        physics check's shake (`grasp_hold`) is below this are dropped; 0 keeps all. On the
-        generated curved parts 0.8 keeps the grasps of which ~94 % hold, but only 1-4
-        distinct pairs per blob or ellipsoid (13 on the torus) [-].
+        physics check's shake (`grasp_hold`) is below this are dropped; 0 keeps all [-].
     min_patch_radius: a contact's patch (where the surface stays within `patch_tolerance` of
         the pad plane) must reach at least this far from it: no pads on ridges or spikes [m].
     friction_coefficient: Coulomb friction between pad and part used for the antipodal
@@ -99,7 +102,7 @@ class GraspPlannerConfig:
     max_samples: int = 8000
     boundary_margin: float = 0.003
     surface_samples: bool = True
-    surface_spacing: float = 0.0025
+    surface_spacing: float = 0.001
     patch_tolerance: float = 0.0005
     min_patch_radius: float = 0.0015
     min_hold_probability: float = 0.0

@@ -1,4 +1,5 @@
-"""Gripper poses for contact pairs: the gripper's x axis along the contact axis, its approach
+"""Gripper poses for contact pairs: the gripper's x axis along the closing axis (the contact
+axis, or the pairs' own axis where flat pads touch a curved part off that line), its approach
 axis z swept about that axis, the grasp centre (TCP) at the contacts' midpoint.
 
 Gripper frame as in `unsnap.models.hande`: origin at the flange, z = approach,
@@ -41,15 +42,20 @@ def sweep_poses(
     rotation_steps: int,
     depth_offsets: tuple[float, ...],
     tcp_offset: float,
+    axis: F64 | None = None,
 ) -> tuple[F64, I64, F64]:
     """All gripper poses for (n, 3) contact pairs, finger -x on p1 and +x on p2.
 
+    axis: (n, 3) unit closing axes (the gripper's x); None = along p1 -> p2.
     Returns (T_part_gripper (m, 4, 4), pair index (m,), depth offset (m,) [m]) with
     m = n * len(depth_offsets) * rotation_steps, ordered pair-major.
     """
     n = len(p1)
-    x = p2 - p1
-    x /= np.linalg.norm(x, axis=1, keepdims=True)
+    if axis is None:
+        x = p2 - p1
+        x /= np.linalg.norm(x, axis=1, keepdims=True)
+    else:
+        x = np.asarray(axis, dtype=float)
     u, v = perpendicular_basis(x)
     mid = 0.5 * (p1 + p2)
     ang = 2.0 * math.pi * np.arange(rotation_steps) / rotation_steps

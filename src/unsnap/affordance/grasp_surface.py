@@ -21,7 +21,12 @@ import trimesh
 from numpy.typing import NDArray
 from scipy.spatial import cKDTree
 
-from unsnap.affordance.grasp_antipodal import RAY_START_INSET, ContactPairs, antipodal_mask
+from unsnap.affordance.grasp_antipodal import (
+    RAY_START_INSET,
+    ContactPairs,
+    antipodal_mask,
+    dedupe_pairs,
+)
 from unsnap.affordance.grasp_facets import Facets
 from unsnap.affordance.grasp_rays import RayScene
 from unsnap.affordance.grasp_sampling import ContactSamples, thin_points
@@ -33,6 +38,7 @@ B = NDArray[np.bool_]
 PLANAR_DEG = 1.0  # a facet whose faces' normals all lie within this of its normal is planar
 CLOUD_SPACING = 0.001  # [m] target spacing of the dense cloud the patch test reads
 MAX_CLOUD = 60_000  # cap on the cloud's points; on large parts the spacing grows
+LAST_EXIT_GAP = 0.001  # [m] a last exit nearer than this to the first is the same one
 PATCH_DEPTH = 0.0003  # [m] how far a pad presses into the surface, for the patch's centroid
 
 
@@ -138,21 +144,31 @@ class SurfaceCloud:
         self.spacing = spacing
         self.tree = cKDTree(self.points)
 
-    def _footprint(
-        self, contacts: F64, squeeze: F64, radius: float, reach: float
+    def footprint(
+        self,
+        contacts: F64,
+        squeeze: F64,
+        *,
+        radius: float,
+        reach: float,
+        min_s: float = -math.inf,
     ) -> tuple[I64, I64, F64, F64]:
-        """Cloud points in the footprint cylinders: (owner, point index, s, radial), s > 0
-        beyond the pad plane toward the pad."""
+        """Cloud points in the footprint cylinders about (n, 3) `contacts` for unit (n, 3)
+        `squeeze`: (owner contact, point index, s [m], radial distance [m]), s > 0 beyond
+        the pad plane toward the pad, s in [min_s, reach]; radius and reach as `patch`."""
         near = cKDTree(contacts).sparse_distance_matrix(
             self.tree, math.hypot(radius, reach), output_type="ndarray"
         )
         owner = np.asarray(near["i"], dtype=np.int64)
         idx = np.asarray(near["j"], dtype=np.int64)
-        rel = self.points[idx] - contacts[owner]
         d = squeeze[owner]
-        s = -(rel * d).sum(axis=1)
+        rel = self.points[idx] - contacts[owner]
+        s = -np.einsum("ij,ij->i", rel, d)
+        # the height first: most points lie well below the pad plane and need no radius
+        band = np.flatnonzero((s >= min_s) & (s <= reach))
+        owner, idx, s, rel, d = owner[band], idx[band], s[band], rel[band], d[band]
         rad = np.linalg.norm(rel + s[:, None] * d, axis=1)
-        inside = (rad <= radius) & (s <= reach)
+        inside = rad <= radius
         return owner[inside], idx[inside], s[inside], rad[inside]
 
     def support(
@@ -163,7 +179,9 @@ class SurfaceCloud:
         stands out by more than `tolerance` [m]. Returns (points (n, 3), faces (n,), moved
         (n,)); unmoved rows keep their contact and get face -1."""
         n = len(contacts)
-        owner, idx, s, _ = self._footprint(contacts, squeeze, radius, reach)
+        owner, idx, s, _ = self.footprint(
+            contacts, squeeze, radius=radius, reach=reach, min_s=tolerance
+        )
         sample = self.faces[idx] >= 0
         owner, idx, s = owner[sample], idx[sample], s[sample]
         best = np.full(n, tolerance)
@@ -188,7 +206,10 @@ class SurfaceCloud:
         if n == 0:
             z = np.zeros(0)
             return PatchResult(np.zeros(0, dtype=bool), z, z.copy(), np.zeros((0, 3)))
-        owner, idx, s, rad = self._footprint(contacts, squeeze, radius, reach)
+        # points farther below the pad plane than the patch's edge band do not count
+        owner, idx, s, rad = self.footprint(
+            contacts, squeeze, radius=radius, reach=reach, min_s=-3.0 * tolerance - PATCH_DEPTH
+        )
         prot = np.zeros(n)
         np.maximum.at(prot, owner, s)
         top = np.full(n, -np.inf)
@@ -222,24 +243,91 @@ def find_pad_pairs(
     tolerance: float,
     reach: float,
 ) -> ContactPairs:
-    """Antipodal pairs for flat pads: cast from each (n, 3) sample against its outward
-    normal; where the surface near the hit stands out toward the far pad (a curved or
-    bumpy far side), the far contact moves to where that pad first touches (its support
-    point in the footprint). Then the width [m] and the exact friction-cone test on both
-    faces' normals, as `grasp_antipodal.find_pairs`."""
+    """Antipodal pairs for flat pads closing along each (n, 3) sample's inward normal (the
+    near pad lies tangent at the sample): the far pad meets the surface where the axis from
+    the sample first leaves the material (a finger pinching the nearest wall) and, where the
+    material is not convex, also where the axis last leaves it within the jaw (the far pad
+    coming from outside: a ring grasped across its hole). Where the surface near that point
+    stands out toward the far pad (a curved or bumpy far side), the far contact moves to
+    where that pad first touches (its support point in the footprint). Then the pad
+    separation [m] and the exact friction-cone test on both faces' normals against the line
+    through the two contacts (two point contacts in equilibrium push along it), as
+    `grasp_antipodal.find_pairs`. The pairs' `axis` is the closing axis."""
     d = -normals
     org = points + RAY_START_INSET * d
-    face2, dist = scene.first_hit(org, d, max_distance=max_width + reach + RAY_START_INSET)
-    hit = np.flatnonzero(face2 >= 0)
-    p1, n1, f1, d = points[hit], normals[hit], faces[hit], d[hit]
-    p2 = org[hit] + dist[hit, None] * d
-    f2 = face2[hit]
+    span = max_width + reach + RAY_START_INSET
+    face_first, dist_first = scene.first_hit(org, d, max_distance=span)
+    hit = np.flatnonzero(face_first >= 0)
+    far = np.asarray(org[hit] + dist_first[hit, None] * d[hit], dtype=float)
+    face = face_first[hit]
+    # the last exit within the jaw: cast back from the jaw's far end to just beyond the first
+    # exit; the cone test below drops hits on faces that do not face the far pad
+    back = span - dist_first[hit] - LAST_EXIT_GAP
+    beyond = np.flatnonzero(back > 0)
+    src = hit[beyond]
+    start = org[src] + span * d[src]
+    face_last, dist_last = scene.first_hit(start, -d[src], max_distance=back[beyond])
+    got = np.flatnonzero(face_last >= 0)
+    owner = np.concatenate([hit, src[got]])
+    far = np.concatenate([far, start[got] - dist_last[got, None] * d[src[got]]])
+    face = np.concatenate([face, face_last[got]])
+
+    p1, n1, f1, d = points[owner], normals[owner], faces[owner], d[owner]
     # the far pad pushes along -d: a point standing out there has a larger d-coordinate
-    sp, sf, moved = cloud.support(p2, -d, radius=radius, tolerance=tolerance, reach=reach)
-    p2 = np.where(moved[:, None], sp, p2)
-    f2 = np.where(moved, sf, f2)
+    sp, sf, moved = cloud.support(far, -d, radius=radius, tolerance=tolerance, reach=reach)
+    p2 = np.where(moved[:, None], sp, far)
+    f2 = np.where(moved, sf, face)
     n2 = scene.normals[f2]
-    width = np.linalg.norm(p2 - p1, axis=1)
+    width = ((p2 - p1) * d).sum(axis=1)
     ok = (width >= min_width) & (width <= max_width) & antipodal_mask(p1, n1, p2, n2, mu)
     k = np.flatnonzero(ok)
-    return ContactPairs(p1[k], n1[k], p2[k], n2[k], f1[k], f2[k], hit[k])
+    return ContactPairs(p1[k], n1[k], p2[k], n2[k], f1[k], f2[k], owner[k], d[k])
+
+
+def distinct_pad_pairs(
+    cloud: SurfaceCloud,
+    pairs: ContactPairs,
+    *,
+    radius: float,
+    tolerance: float,
+    reach: float,
+    min_patch_radius: float,
+    merge_radius: float,
+    max_rounds: int = 4,
+) -> tuple[I64, int]:
+    """Indices (ascending) of distinct `pairs` whose pads meet the surface at both contacts
+    (`SurfaceCloud.patch` with a patch at least `min_patch_radius` [m]), and how many failed
+    that test. Repeats (`dedupe_pairs` within `merge_radius` [m]) are merged into one that
+    passes: the test runs on one pair of each group of repeats and, where it fails, on the
+    next repeat, for up to `max_rounds` rounds; so a repeat that fails does not stand in for
+    one that passes, and the test runs about once per distinct pair, not once per pair."""
+    passed = np.zeros(0, dtype=np.int64)
+    pending = np.arange(len(pairs), dtype=np.int64)
+    failed = 0
+    for _ in range(max_rounds):
+        if len(pending) == 0:
+            break
+        cand = np.concatenate([passed, pending])  # passed first: a repeat never displaces them
+        keep = cand[dedupe_pairs(pairs.take(cand), radius=merge_radius, index=True)]
+        reps = keep[~np.isin(keep, passed)]
+        if len(reps) == 0:
+            break
+        r = pairs.take(reps)
+        axis = r.closing_axis
+        m = len(reps)
+        patch = cloud.patch(
+            np.concatenate([r.p1, r.p2]),
+            np.concatenate([axis, -axis]),
+            radius=radius,
+            tolerance=tolerance,
+            reach=reach,
+        )
+        ok = (
+            patch.ok[:m]
+            & patch.ok[m:]
+            & (np.minimum(patch.patch_radius[:m], patch.patch_radius[m:]) >= min_patch_radius)
+        )
+        passed = np.concatenate([passed, reps[ok]])
+        failed += int((~ok).sum())
+        pending = pending[~np.isin(pending, reps)]
+    return np.sort(passed), failed

@@ -3,11 +3,13 @@
 Pipeline (each stage its own module): overlapping facets by normal (`grasp_facets`) ->
 even contact samples away from facet boundaries (`grasp_sampling`), plus area-weighted
 samples on the faces no planar facet covers (`grasp_surface`) -> a ray against each
-sample's normal finds the opposite contact; keep pairs inside the friction cone and the
-jaw (`grasp_antipodal`) and whose pads meet the surface at both contacts (the pad-patch
-test, `grasp_surface`) -> gripper poses swept about the contact axis, at the midpoint
-(`grasp_poses`) -> collision-free against the part and every obstacle (`grasp_collision`)
--> scored (`grasp_scoring`) and ranked distinct contact pairs first (`grasp_diversity`) -> a
+sample's normal (the closing axis) finds where the far pad touches; keep pairs inside the
+friction cone and the jaw (`grasp_antipodal`) and whose pads meet the surface at both
+contacts (the pad-patch test, `grasp_surface`), one of each repeated pair; on curved
+surfaces, whether the squeeze can turn the part (`grasp_stability`, `grasp_hold`) ->
+gripper poses swept about the closing axis, at the midpoint (`grasp_poses`) ->
+collision-free against the part and every obstacle (`grasp_collision`) -> scored
+(`grasp_scoring`) and ranked distinct contact pairs first (`grasp_diversity`) -> a
 `GraspSet`, cached per mesh, obstacles,
 gripper and settings (`grasp_cache`).
 
@@ -17,6 +19,7 @@ the table) are given already placed in that frame.
 
 from __future__ import annotations
 
+import dataclasses
 import time
 from collections.abc import Sequence
 from pathlib import Path
@@ -26,7 +29,7 @@ import trimesh
 from numpy.typing import NDArray
 
 from unsnap.affordance import grasp_scoring as scoring
-from unsnap.affordance.grasp_antipodal import cone_cosines, dedupe_pairs
+from unsnap.affordance.grasp_antipodal import cone_cosines
 from unsnap.affordance.grasp_cache import PLANNER_VERSION, GraspCache, cache_key
 from unsnap.affordance.grasp_collision import (
     CollisionStats,
@@ -36,13 +39,15 @@ from unsnap.affordance.grasp_collision import (
 from unsnap.affordance.grasp_config import GraspPlannerConfig, ScoreWeights
 from unsnap.affordance.grasp_diversity import diverse_order
 from unsnap.affordance.grasp_facets import cluster_facets
-from unsnap.affordance.grasp_hold import hold_term, roll_arm
+from unsnap.affordance.grasp_hold import HOLD_ANGLE_DEG, hold_term
 from unsnap.affordance.grasp_poses import FLIP_Z, retreat, sweep_poses
 from unsnap.affordance.grasp_rays import RayScene
 from unsnap.affordance.grasp_sampling import sample_contacts
 from unsnap.affordance.grasp_set import GraspSet
+from unsnap.affordance.grasp_stability import width_drop
 from unsnap.affordance.grasp_surface import (
     SurfaceCloud,
+    distinct_pad_pairs,
     find_pad_pairs,
     merge_samples,
     planar_faces,
@@ -141,8 +146,9 @@ def plan_grasps(
         rng=rng,
     )
     n_facet_samples = len(samples)
+    planar = planar_faces(part, facets)
     if cfg.surface_samples:
-        curved = np.flatnonzero(~planar_faces(part, facets))
+        curved = np.flatnonzero(~planar)
         extra = sample_surface(
             part,
             faces=curved,
@@ -173,29 +179,38 @@ def plan_grasps(
         tolerance=cfg.patch_tolerance,
         reach=reach,
     )
-    pairs = dedupe_pairs(pairs, radius=0.5 * samples.spacing)
     n_antipodal = len(pairs)
     lap("rays")
 
-    squeeze = pairs.p2 - pairs.p1
-    squeeze /= np.maximum(np.linalg.norm(squeeze, axis=1, keepdims=True), 1e-15)
-    patch = cloud.patch(
-        np.concatenate([pairs.p1, pairs.p2]),
-        np.concatenate([squeeze, -squeeze]),
+    kept, n_rejected_patch = distinct_pad_pairs(
+        cloud,
+        pairs,
         radius=pad_radius,
         tolerance=cfg.patch_tolerance,
         reach=reach,
+        min_patch_radius=cfg.min_patch_radius,
+        merge_radius=0.5 * samples.spacing,
     )
-    m = len(pairs)
-    patch_radius = np.minimum(patch.patch_radius[:m], patch.patch_radius[m:])
-    pad_ok = patch.ok[:m] & patch.ok[m:] & (patch_radius >= cfg.min_patch_radius)
-    roll = roll_arm(patch.centroid[:m], patch.centroid[m:], squeeze, patch_radius)
-    pc1, pc2 = cone_cosines(pairs.p1, pairs.n1, pairs.p2, pairs.n2)
-    likely = hold_term(pc1, pc2, roll) >= cfg.min_hold_probability
-    n_pad_ok = int(pad_ok.sum())
-    keep = pad_ok & likely
-    roll = roll[keep]
-    pairs = pairs.take(np.flatnonzero(keep))
+    pairs = pairs.take(kept)
+    n_unique = len(pairs)
+    # squeeze stability where a pad touches a curved surface; on planar facets a turn of the
+    # part lifts a pad onto its rim and opens the pads: taken to hold
+    on_curve = ~planar[pairs.face1] | ~planar[pairs.face2]
+    hold = np.ones(len(pairs))
+    c = np.flatnonzero(on_curve)
+    if len(c):
+        drop = width_drop(
+            cloud,
+            pairs.p1[c],
+            pairs.p2[c],
+            axis=pairs.closing_axis[c],
+            radius=pad_radius,
+            reach=reach,
+            angles_deg=(HOLD_ANGLE_DEG,),
+        )
+        hold[c] = hold_term(drop[:, 0])
+    likely = np.flatnonzero(hold >= cfg.min_hold_probability)
+    pairs, hold, on_curve = pairs.take(likely), hold[likely], on_curve[likely]
     lap("patch")
 
     T, pair_idx, depth = sweep_poses(
@@ -204,6 +219,7 @@ def plan_grasps(
         rotation_steps=cfg.rotation_steps,
         depth_offsets=cfg.depth_offsets,
         tcp_offset=gripper.tcp_offset,
+        axis=pairs.closing_axis,
     )
     width = pairs.width[pair_idx]
     opening = np.minimum(width + cfg.opening_clearance, gripper.stroke)
@@ -251,11 +267,16 @@ def plan_grasps(
             pad_area,
         ),
         "approach": scoring.approach_term(T[:, :3, 2], preferred),
-        "hold": hold_term(c1, c2, roll[pair_idx]),
+        "hold": hold[pair_idx],
     }
-    quality = scoring.combine(terms, cfg.weights) * scoring.depth_factor(
-        depth, 0.5 * gripper.pad_depth
-    )
+    # pairs on planar facets keep `weights.hold`; pairs touching a curved surface rank by
+    # `weights.curved_hold`
+    curved_weights = dataclasses.replace(cfg.weights, hold=cfg.weights.curved_hold)
+    quality = np.where(
+        on_curve[pair_idx],
+        scoring.combine(terms, curved_weights),
+        scoring.combine(terms, cfg.weights),
+    ) * scoring.depth_factor(depth, 0.5 * gripper.pad_depth)
     # distinct pairs first: every pair's best pose, then every pair's second best, ...
     order = diverse_order(pair_idx, quality)[: cfg.max_candidates]
     lap("scoring")
@@ -281,8 +302,10 @@ def plan_grasps(
             "samples_facets": n_facet_samples,
             "samples_surface": len(samples) - n_facet_samples,
             "antipodal_pairs": n_antipodal,
-            "rejected_patch": n_antipodal - n_pad_ok,
-            "rejected_unlikely_hold": n_pad_ok - len(pairs),
+            "rejected_patch": n_rejected_patch,
+            "merged_repeats": n_antipodal - n_rejected_patch - n_unique,
+            "rejected_unlikely_hold": n_unique - len(pairs),
+            "pairs_on_curved_surface": int(on_curve.sum()),
             "spacing_m": samples.spacing,
             "pairs": len(pairs),
             "poses": len(bad),
