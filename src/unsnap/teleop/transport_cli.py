@@ -112,14 +112,48 @@ def operator(
         typer.Option(min=0.01, max=3600.0, help="Give up after this long without a view (s)."),
     ] = 5.0,
     credentials: _Credentials = None,
+    viewer: Annotated[
+        bool,
+        typer.Option(
+            "--viewer",
+            help="Serve the browser viewer of the controller's session on --port, drawn "
+            "from the Ticks it sends (<= 30 Hz, about 90 kB/s).",
+        ),
+    ] = False,
+    port: Annotated[int, typer.Option(min=1, max=65535, help="Viewer port (loopback).")] = 8080,
+    linger: Annotated[
+        float,
+        typer.Option(min=0.0, max=3600.0, help="Keep the viewer up this long after the end (s)."),
+    ] = 5.0,
+    assembly: AssemblyFile = None,
+    cell: Annotated[
+        Path | None,
+        typer.Option(
+            help="With --viewer: the controller's hardware cell file (where its arms stand); "
+            "default: the simulated cell's arms."
+        ),
+    ] = None,
+    wait_viewer: Annotated[
+        float,
+        typer.Option(
+            min=0.0,
+            max=3600.0,
+            help="With --viewer: wait up to this long (s) for a browser to open the page "
+            "before answering the controller (the operator then starts with the scene in view).",
+        ),
+    ] = 0.0,
 ) -> None:
     """Run the operator station: receive the controller's views, turn the operator's hand
     into hand commands (target pose of the active gripper, grip) and send them back, until
-    the session ends.
+    the session ends. With --viewer the station also serves the browser viewer: the
+    controller's arms, parts, grasp candidates and release arrows, from the Tick records
+    the controller publishes (give the controller's --assembly here too).
 
     With no endpoint given it connects to tcp/127.0.0.1:7447 (a controller on this machine).
 
     Example: unsnap operator --connect tcp/192.168.1.20:7447 --credentials cell/operator.json
+
+    Example: unsnap operator --viewer --port 8080
     """
     from unsnap.teleop.transport.bus import ZenohBus
     from unsnap.teleop.transport.station import OperatorStation
@@ -130,6 +164,12 @@ def operator(
     try:
         link = _link(listen, connect, namespace, connect_timeout, credentials)
         src = _operator_source(source, seed)
+        asm = mounts = None
+        if viewer:
+            from unsnap.assembly.builtin import load_assembly_or_builtin
+
+            asm = load_assembly_or_builtin(assembly)
+            mounts = _station_mounts(cell)
     except ConfigError as e:
         raise _fail(err, e, EXIT_USAGE) from None
     try:
@@ -137,14 +177,41 @@ def operator(
     except UnsnapError as e:
         raise _fail(err, e, EXIT_LINK) from None
     err.print(f"operator station ({source}, seed {seed}) {link.describe()}")
+    remote = None
+    if asm is not None:
+        from unsnap.viz.remote_viewer import RemoteViewer
+
+        remote = RemoteViewer(
+            bus,
+            link.namespace,
+            assembly=asm,
+            port=port,
+            on_ready=lambda url: err.print(f"viewer: {url}"),
+            mounts=mounts,
+        ).start()
+        if wait_viewer > 0:
+            err.print(f"waiting up to {wait_viewer:g} s for a browser on the viewer")
+            end = time.monotonic() + wait_viewer
+            while remote.viewer.clients() == 0 and time.monotonic() < end:
+                time.sleep(0.05)
+            seen = remote.viewer.clients() > 0
+            err.print("a browser opened the viewer" if seen else "no browser came; going on")
     try:
         station = OperatorStation(bus, src, namespace=link.namespace)
         rep = station.run(first_view_timeout=first_view_timeout, lost_timeout=lost_timeout)
+        if remote is not None:
+            if remote.error is not None:
+                err.print(f"viewer stopped: {remote.error}")
+            elif linger > 0:
+                err.print(f"the viewer stays up {linger:g} s")
+                time.sleep(linger)
     except UnsnapError as e:
         raise _fail(err, e, EXIT_LINK) from None
     except KeyboardInterrupt:
         rep = None
     finally:
+        if remote is not None:
+            remote.close()
         bus.close()
     if rep is None:
         err.print("stopped")
@@ -156,6 +223,17 @@ def operator(
     )
     if rep.ended == "controller lost":
         raise typer.Exit(code=EXIT_LINK)
+
+
+def _station_mounts(cell: Path | None) -> Any:
+    """Where the controller's arms stand: the cell file's, or the simulated cell's."""
+    if cell is None:
+        from unsnap.robots.sim.cell import CellConfig
+
+        return CellConfig().arms
+    from unsnap.robots.cell_config import load_cell_file, sim_mounts
+
+    return sim_mounts(load_cell_file(cell))
 
 
 def _operator_source(source: str, seed: int) -> Any:
@@ -221,6 +299,24 @@ def controller(
         ),
     ] = False,
     assembly: AssemblyFile = None,
+    pace: Annotated[
+        float,
+        typer.Option(
+            min=0.01,
+            max=1.0,
+            help="Session seconds per second of wall time: 1 real time, below 1 slow motion "
+            "(a viewer on a slow machine keeps up).",
+        ),
+    ] = 1.0,
+    tick_rate: Annotated[
+        float,
+        typer.Option(
+            min=0.1,
+            max=30.0,
+            help="Tick records sent per second of session time to a viewer on the operator "
+            "station (`unsnap operator --viewer`).",
+        ),
+    ] = 30.0,
 ) -> None:
     """Run the robot side: the simulated cell and the session, driven by the hand commands of
     a remote `unsnap operator`. The robot holds whenever the hand stream is stale or lost and
@@ -238,6 +334,7 @@ def controller(
     from unsnap.teleop.transport.config import FreshnessConfig
     from unsnap.teleop.transport.errors import PeerUnreachableError
     from unsnap.teleop.transport.remote_operator import RemoteOperator
+    from unsnap.teleop.transport.tick_feed import TickFeed
 
     err = Console(stderr=True)
     if not connect and not listen:
@@ -265,16 +362,27 @@ def controller(
             freshness=fresh,
             view_rate=view_rate,
             wait_first=wait_operator,
+            pace=pace,
         )
         session = _build_session(
             remote, seed=seed, timeout=timeout, record=record is not None, assembly=asm
         )
         remote.feed.state_period = 1.0 / state_rate
         remote.feed.attach(session.cell)
+        ticks = session.subscribe(
+            TickFeed(
+                bus,
+                link.namespace,
+                mounts=session.backend.mounts,
+                force_limit=session.config.monitors.mount_force_limit,
+                torque_limit=session.config.monitors.mount_torque_limit,
+                rate=tick_rate,
+            )
+        )
         session.subscribe(_LinkWatch(session, remote, lost_timeout, err))
         err.print(f"controller (seed {seed}) {link.describe()}; waiting for the operator")
         result = session.run()
-        _announce_end(remote, session)
+        _announce_end(remote, session, ticks)
     except KeyboardInterrupt:
         bus.close()
         err.print("stopped")
@@ -286,7 +394,8 @@ def controller(
         bus.close()
         raise _fail(err, e, EXIT_USAGE) from None
     bus.close()
-    report: dict[str, Any] = {**result.summary(), "notes": result.notes, "link": remote.report()}
+    link_report = {**remote.report(), "tick_feed": ticks.report()}
+    report: dict[str, Any] = {**result.summary(), "notes": result.notes, "link": link_report}
     if record is not None and session.recorder is not None:
         meta = {**session.record_meta(), **report}
         report["episode"] = str(session.recorder.save(record, meta))
@@ -364,12 +473,15 @@ class _LinkWatch:
             self._lost_at = None
 
 
-def _announce_end(remote: Any, session: Any) -> None:
-    """Send the final (terminal) view a few times so that the operator station stops."""
+def _announce_end(remote: Any, session: Any, ticks: Any = None) -> None:
+    """Send the final (terminal) view a few times so that the operator station stops, and
+    the final Tick once more (a viewer that missed it shows the end)."""
     view = session.view()
     for _ in range(3):
         remote.feed.publish_view(view, force=True)
         time.sleep(0.02)
+    if ticks is not None and session.last_tick is not None:
+        ticks.publish(session.last_tick)
 
 
 def _print_report(report: dict[str, Any]) -> None:
@@ -392,6 +504,13 @@ def _print_report(report: dict[str, Any]) -> None:
         "views sent / commands received", f"{link['views_sent']} / {link['commands_received']}"
     )
     t.add_row("held for a stale link [s]", f"{link['held_for_stale_s']:.2f}")
+    tf = link.get("tick_feed")
+    if tf and tf["messages"]:
+        t.add_row(
+            "tick feed to the viewer",
+            f"{tf['messages']} messages, {tf['bytes_per_message'] / 1000:.1f} kB each, "
+            f"{tf['messages_per_s']:.0f}/s, {tf['bytes_per_s'] / 1000:.0f} kB/s",
+        )
     for e in link["events"]:
         t.add_row(f"  link t={e['t']:.2f} s", _event_text(e["kind"], e["reason"]))
     if "episode" in report:

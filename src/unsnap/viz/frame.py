@@ -56,6 +56,7 @@ class ArmStatus:
     wrench: (6,) force [N] and torque [N m] at the gripper mount (any frame: the gauges use
     the norms). force_limit [N] and torque_limit [N m] are the overload limits of the mount.
     mode: the controller mode ("POSITION", "HYBRID", "LOCKED", ...); free text.
+    tcp_position: (3,) the measured TCP in the world [m], None when unknown.
     """
 
     name: str
@@ -64,6 +65,7 @@ class ArmStatus:
     torque_limit: float = 15.0
     mode: str = ""
     gripper_width: float | None = None  # [m]
+    tcp_position: F64 | None = None
 
     @property
     def force(self) -> float:

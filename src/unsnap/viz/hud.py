@@ -40,7 +40,15 @@ def gauge(value: float, limit: float) -> tuple[float, str]:
 def phase_text(frame: ViewerFrame) -> str:
     arm = f" · active arm **{frame.active_arm}**" if frame.active_arm else ""
     paused = " · **PAUSED**" if frame.paused else ""
-    return f"**Phase:** `{frame.phase}`  \nt = {frame.t:.2f} s{paused}{arm}"
+    shown = []
+    n = sum(len(g) for g in frame.grasps)
+    if n:
+        shown.append(f"{n} grasp candidates")
+    k = sum(len(d.steps) for d in frame.directions)
+    if k:
+        shown.append(f"{k} release arrow{'s' if k > 1 else ''}")
+    aff = f"  \n{' · '.join(shown)}" if shown else ""
+    return f"**Phase:** `{frame.phase}`  \nt = {frame.t:.2f} s{paused}{arm}{aff}"
 
 
 def result_text(result: str) -> str:
@@ -60,6 +68,9 @@ def ended_text(result: str) -> str:
 def arm_text(a: ArmStatus) -> str:
     mode = f" ({a.mode})" if a.mode else ""
     grip = "" if a.gripper_width is None else f" · gripper {a.gripper_width * 1000:.0f} mm"
+    if a.tcp_position is not None:
+        x, y, z = (1000.0 * float(v) for v in a.tcp_position)
+        grip += f"  \nTCP ({x:.0f}, {y:.0f}, {z:.0f}) mm"
     return (
         f"**{a.name}**{mode}{grip}  \n"
         f"|F| {a.force:.1f} / {a.force_limit:.0f} N · |τ| {a.torque:.2f} / {a.torque_limit:.1f} N m"

@@ -29,7 +29,6 @@ thread, at the end of a tick:
 from __future__ import annotations
 
 import math
-import re
 import time
 from collections.abc import Callable
 from dataclasses import dataclass, replace
@@ -37,13 +36,10 @@ from typing import Any
 
 import numpy as np
 
-from unsnap.geometry.se3 import transform_inverse
-from unsnap.models.hande import HANDE
 from unsnap.teleop.phases import Failure
 from unsnap.teleop.result import SessionResult
 from unsnap.teleop.session import Session
 from unsnap.teleop.tick import Tick
-from unsnap.teleop.view import Arrow, Candidate
 from unsnap.viz.controls import (
     ESTOP,
     IMPEDANCE,
@@ -59,21 +55,11 @@ from unsnap.viz.controls import (
     SwitchArm,
     clamp_impedance,
 )
-from unsnap.viz.frame import (
-    ArmStatus,
-    DirectionView,
-    GraspCandidates,
-    HandView,
-    ViewerFrame,
-)
+from unsnap.viz.frame import ViewerFrame
+from unsnap.viz.tick_frames import TickFrames
 
-# Session notes that are information, not warnings.
-_INFO_NOTE = re.compile(r"candidates reachable$")
 RESET_NOTE = "reset by the operator"
 PAUSE_POLL_S = 0.05  # [s] how often a paused session looks for the next command
-GHOST_OPENING = 0.01  # [m] jaw opening a ghost is drawn at when the candidate has none
-WORLD = "world"  # the part name of scene content given in the world frame
-T_TCP_FLANGE = transform_inverse(HANDE.T_flange_tcp())
 
 
 @dataclass(frozen=True)
@@ -104,42 +90,6 @@ def gains_of(p: ImpedanceParams) -> tuple[tuple[float, ...], tuple[float, ...], 
         (p.mass,) * 3 + (p.rot_inertia,) * 3,
         (p.damping,) * 3 + (p.rot_damping,) * 3,
         (p.stiffness,) * 3 + (p.rot_stiffness,) * 3,
-    )
-
-
-def result_line(tick: Tick, target_part: str) -> str | None:
-    """The banner's text once the session of `tick` has ended; None while it runs."""
-    if not tick.phase.terminal:
-        return None
-    v = tick.verdict
-    if v is None:
-        rel = tick.released_at
-        off = "" if rel is None else f", released at {rel:.2f} s"
-        return f"SUCCESS: {target_part} taken off{off}"
-    why = f" ({v.note})" if v.note and v.note != v.failure.value else ""
-    return f"FAILED at {tick.t:.2f} s: {v.failure.value}{why}"
-
-
-def candidates_view(candidates: tuple[Candidate, ...], arm: str) -> GraspCandidates:
-    """The operator view's candidates (TCP poses in the world) as ghosts in the world
-    frame (flange poses), for the arm that grasps them."""
-    n = len(candidates)
-    T = np.array([c.T_world_tcp @ T_TCP_FLANGE for c in candidates]).reshape(n, 4, 4)
-    opening = np.array([c.width or GHOST_OPENING for c in candidates], dtype=float)
-    quality = np.array([c.quality for c in candidates], dtype=float)
-    return GraspCandidates(WORLD, T, opening, quality, arm=arm)
-
-
-def arrows_view(arrows: tuple[Arrow, ...], part: str, peak_force: float) -> DirectionView:
-    """The operator view's disassembly arrows (world frame, chained) as one direction."""
-    steps = np.array([a.direction * a.length for a in arrows[:2]])
-    return DirectionView(
-        mate=f"{part} pull",
-        part=WORLD,
-        origin=arrows[0].start,
-        steps=steps,
-        kind="diagonal" if len(steps) >= 2 else "horizontal",
-        peak_force=float(peak_force),
     )
 
 
@@ -178,9 +128,12 @@ class SessionViewer:
         self.reset_requested = False
         c = session.config  # static settings: names, limits, what the controls may do
         self.tunable = (c.hybrid and not c.autotune) if self._tunable is None else self._tunable
-        # the views of the last candidates / arrows (the session shares them across ticks)
-        self._cands: tuple[tuple[Candidate, ...], str, GraspCandidates | None] = ((), "", None)
-        self._arrows: tuple[tuple[Arrow, ...], DirectionView | None] = ((), None)
+        self._frames = TickFrames(
+            target_part=c.target_part,
+            force_limit=c.monitors.mount_force_limit,
+            torque_limit=c.monitors.mount_torque_limit,
+            hooks=tuple(h.mate for h in getattr(self.viewer.object, "hooks", ())),
+        )
         self._tick: Tick | None = session.last_tick
 
     def shown_controls(self) -> tuple[str, ...]:
@@ -342,59 +295,9 @@ class SessionViewer:
 
     def frame_of(self, tick: Tick) -> ViewerFrame:
         """What the viewer draws of `tick` (nothing else is read)."""
-        c = self.session.config
-        arms = tuple(
-            ArmStatus(
-                name=name,
-                wrench=a.wrench_world,
-                force_limit=c.monitors.mount_force_limit,
-                torque_limit=c.monitors.mount_torque_limit,
-                mode=str(a.mode).upper(),
-                gripper_width=a.gripper_width if np.isfinite(a.gripper_width) else None,
-            )
-            for name, a in tick.arms.items()
-        )
-        view = tick.view
-        grasps: tuple[GraspCandidates, ...] = ()
-        if view.candidates:
-            last, arm, g = self._cands
-            if last is not view.candidates or arm != view.active_arm or g is None:
-                g = candidates_view(view.candidates, view.active_arm)
-                self._cands = (view.candidates, view.active_arm, g)
-            grasps = (replace(g, in_reach=tick.selection.in_reach, chosen=tick.selection.chosen),)
-        directions: tuple[DirectionView, ...] = ()
-        if view.arrows:
-            last_arrows, d = self._arrows
-            if last_arrows is not view.arrows or d is None:
-                d = arrows_view(view.arrows, c.target_part, tick.release_force)
-                self._arrows = (view.arrows, d)
-            directions = (d,)
-        hooks: dict[str, bool] = {}
-        if tick.released_at is not None:
-            # every drawn hook holds the part taken off (the shipped assemblies' do)
-            hooks = {h.mate: False for h in getattr(self.viewer.object, "hooks", ())}
-        hand = None
-        if tick.hand is not None:
-            T_hand = tick.hand.T_world_target if tick.hand.valid else None
-            hand = HandView(
-                T_world_hand=T_hand, grip=float(tick.hand.grip_closed), target=tick.hand_target
-            )
-        notes = tuple(n for n in tick.notes if _INFO_NOTE.search(n)) + tuple(self._notes)
-        warnings = tuple(n for n in tick.notes if not _INFO_NOTE.search(n))[-3:]
-        result = None if self.reset_requested else result_line(tick, c.target_part)
-        return ViewerFrame(
-            t=tick.t,
-            phase=tick.phase.value,
-            joints={name: a.q for name, a in tick.arms.items()},
-            part_poses=tick.part_poses,
-            arms=arms,
-            active_arm=view.active_arm,
-            hand=hand,
-            grasps=grasps,
-            directions=directions,
-            hooks_engaged=hooks,
-            warnings=warnings,
-            notes=notes,
+        return self._frames.frame(
+            tick,
             paused=self.paused,
-            result=result,
+            notes=tuple(self._notes),
+            ended=not self.reset_requested,
         )

@@ -141,6 +141,15 @@ class Viewer:
         self._latest = frame
         self._last_submit = time.monotonic()
 
+    def clients(self) -> int:
+        """How many browser pages are connected now (0 when headless)."""
+        return 0 if self.server is None else len(self.server.get_clients())
+
+    @property
+    def latest(self) -> ViewerFrame | None:
+        """The newest frame submitted (drawn or not yet)."""
+        return self._latest
+
     def due(self, now: float | None = None) -> bool:
         """Whether a drawing period has passed since the last `submit` at `now` [s,
         `time.monotonic()` by default]: build frames only then, not every control tick."""

@@ -21,7 +21,7 @@ Clock = Callable[[], float]
 
 class Outbox(Generic[T]):
     """Sends values of `schema` on `key`; remembers when each recent `seq` left (for round
-    trips measured against replies' `reply_to`)."""
+    trips measured against replies' `reply_to`); `bytes_sent` counts the encoded bytes."""
 
     def __init__(
         self,
@@ -40,6 +40,7 @@ class Outbox(Generic[T]):
         self._wall = wall
         self.sender = uuid.uuid4().hex[:16]
         self.seq = -1
+        self.bytes_sent = 0
         self._sent_at: dict[int, float] = {}
         self._remember = remember
 
@@ -51,6 +52,7 @@ class Outbox(Generic[T]):
         )
         self._sent_at[self.seq] = self._clock()
         self._sent_at.pop(self.seq - self._remember, None)
+        self.bytes_sent += len(data)
         self._send(data)
         return self.seq
 

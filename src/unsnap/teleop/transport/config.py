@@ -34,6 +34,7 @@ TOPIC_VIEW = "view"  # controller -> operator: OperatorView
 TOPIC_STATE = "state"  # controller -> viewers: RobotState
 TOPIC_PHASE = "phase"  # controller -> viewers: PhaseStatus
 TOPIC_AFFORDANCES = "affordances"  # controller -> viewers: Affordances
+TOPIC_TICK = "tick"  # controller -> viewers: the session's Ticks, decimated (tick_feed.py)
 
 
 def topic_key(namespace: str, topic: str) -> str:

@@ -25,6 +25,7 @@ from typing import Any
 
 import numpy as np
 
+from unsnap.errors import check_range
 from unsnap.teleop.pacing import RealTimePacer
 from unsnap.teleop.transport.bus import Bus
 from unsnap.teleop.transport.channels import Inbox, Received
@@ -46,6 +47,8 @@ class RemoteOperator:
     view_rate [Hz]: views published per second of session time.
     realtime: pace session time to the wall clock (a remote operator lives in real time);
         off only for tests that drive the clock themselves.
+    pace: session seconds per second of wall time (1: real time; below 1: slow motion,
+        e.g. so that a viewer on a slow machine keeps up).
     wait_first [s]: if given, the first `act` keeps publishing its view until an operator
         answers, and raises `PeerUnreachableError` after this long; the session then starts
         only once someone is linked (and with a view the session built itself, so the
@@ -62,7 +65,9 @@ class RemoteOperator:
         realtime: bool = True,
         clock: Callable[[], float] = time.monotonic,
         wait_first: float | None = None,
+        pace: float = 1.0,
     ):
+        self.pace = check_range(pace, field="pace", low=0.01, high=1.0)
         self._clock = clock
         self._wait_first = wait_first
         self.feed = ControllerFeed(bus, namespace, view_rate=view_rate, clock=clock)
@@ -85,7 +90,7 @@ class RemoteOperator:
                     f"{timeout:g} s; start `unsnap operator` linked to this side"
                 )
         if self.pacer is not None:
-            self.pacer.wait(view.t)
+            self.pacer.wait(view.t / self.pace)
         self.last_view = view
         self.feed.publish_view(view)
         latest = self.commands.latest()
