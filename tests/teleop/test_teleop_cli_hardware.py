@@ -15,6 +15,7 @@ import typer
 import yaml
 from typer.testing import CliRunner
 
+from tests.teleop.fake_pyfri import write_pyfri
 from unsnap.perception.frame import CameraFrame
 from unsnap.perception.intrinsics import CameraIntrinsics
 from unsnap.perception.sources.recorded import RecordingWriter
@@ -95,20 +96,8 @@ def test_help_names_the_cell_option(cli):
 
 # ---------------------------------------------------------------------- a silent robot
 
-# A `pyfri` that is the project's faithful fake with a robot that never sends a packet. It
-# is imported by name, as the real one is, in this process and in the FRI loop's process.
-SILENT_PYFRI = '''"""Stand-in pyFRI for a test: the fake FRI client, and a robot that stays silent."""
-from unsnap.robots.kuka.fake_fri import FakeFRI, FakeRobotScript
-
-_fri = FakeFRI(FakeRobotScript(phases=()))
-LBRClient = _fri.LBRClient
-UdpConnection = _fri.UdpConnection
-ClientApplication = _fri.ClientApplication
-ESessionState = _fri.ESessionState
-EClientCommandMode = _fri.EClientCommandMode
-EConnectionQuality = _fri.EConnectionQuality
-EOverlayType = _fri.EOverlayType
-'''
+# A robot that never sends a packet (tests/teleop/fake_pyfri.py).
+SILENT_SCRIPT = "FakeRobotScript(phases=())"
 RECEIVE_TIMEOUT_S = 0.5
 CONNECT_TIMEOUT_S = 60.0
 
@@ -150,9 +139,7 @@ def _grey_recording(tmp_path: Path, frames: int = 60) -> Path:
 def test_a_silent_robot_exits_2_naming_its_address(cli, tmp_path, monkeypatch):
     if any(importlib.util.find_spec(m) for m in PYFRI_MODULES):
         pytest.skip("pyFRI is installed here: the stand-in would shadow it")
-    fake_site = tmp_path / "site"
-    (fake_site / "pyfri").mkdir(parents=True)
-    (fake_site / "pyfri" / "__init__.py").write_text(SILENT_PYFRI, encoding="utf-8")
+    fake_site = write_pyfri(tmp_path / "site", SILENT_SCRIPT)
     monkeypatch.syspath_prepend(str(fake_site))  # the spawned FRI process inherits sys.path
     sims = {
         n: SimulatedHandE(HandESimModel(activation_time=0.03, t0=time.monotonic())).start()

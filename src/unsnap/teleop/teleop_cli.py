@@ -175,7 +175,7 @@ def _report(result: SessionResult, operator: CameraOperator, echo: Callable[[str
         echo(f"peak mount force, {arm}: {f:.1f} N")
 
 
-def _hardware_cell(robot: str, gripper: str, cell: Path | None) -> HardwareCell:
+def hardware_cell(robot: str, gripper: str, cell: Path | None) -> HardwareCell:
     """The devices of `--cell` for `--robot iiwa --gripper hande`, built, not connected;
     ConfigError / FRIBindingsMissingError name the option or field that is wrong."""
     from unsnap.teleop.hardware import HardwareCell, check_backends
@@ -302,7 +302,7 @@ def teleop(
             )
     else:
         try:  # before the camera: fail fast, and before touching any device
-            hw = _hardware_cell(robot, gripper, cell)
+            hw = hardware_cell(robot, gripper, cell)
         except UnsnapError as e:
             raise fail(str(e)) from None
     try:  # the assembly before the camera: a file that does not fit fails fast

@@ -317,17 +317,42 @@ def controller(
             "station (`unsnap operator --viewer`).",
         ),
     ] = 30.0,
+    robot: Annotated[
+        str,
+        typer.Option(
+            help="Arm backend: sim (the simulated cell) or iiwa (KUKA iiwa over FRI; needs "
+            "--cell and the pyFRI bindings, as `unsnap teleop`)."
+        ),
+    ] = "sim",
+    gripper: Annotated[
+        str,
+        typer.Option(help="Gripper backend: sim, or hande (Robotiq Hand-E over Modbus)."),
+    ] = "sim",
+    cell: Annotated[
+        Path | None,
+        typer.Option(
+            help="The hardware cell file (each arm's base pose, FRI and Modbus settings), "
+            "for --robot iiwa --gripper hande."
+        ),
+    ] = None,
 ) -> None:
-    """Run the robot side: the simulated cell and the session, driven by the hand commands of
-    a remote `unsnap operator`. The robot holds whenever the hand stream is stale or lost and
-    follows again when it returns; each loss, resume and phase is printed when it happens,
-    and a stream gone for --lost-timeout ends the session as operator_lost.
+    """Run the robot side: the simulated cell (or, with --robot iiwa --gripper hande --cell
+    FILE, the real arms and grippers of a cell file, as `unsnap teleop` drives them) and the
+    session, driven by the hand commands of a remote `unsnap operator`. The robot holds
+    whenever the hand stream is stale or lost and follows again when it returns; each loss,
+    resume and phase is printed when it happens, and a stream gone for --lost-timeout ends
+    the session as operator_lost. On hardware nothing tracks the parts (their poses are
+    nominal), there is no --record yet, and no robot-state topic (the Tick feed carries the
+    joints).
 
     With no endpoint given it listens on tcp/0.0.0.0:7447. Only a station that presents the
     operator's credentials may command (--credentials); without them the controller starts
     on a loopback endpoint only, or when told --insecure.
 
     Example: unsnap controller --credentials cell/controller.json --record runs/ep0 --json runs/ep0.report.json
+
+    Example (hardware): unsnap controller --robot iiwa --gripper hande --cell cell.yaml
+    --credentials cell/controller.json
     """
     from unsnap.assembly.builtin import load_assembly_or_builtin
     from unsnap.teleop.transport.bus import ZenohBus
@@ -349,7 +374,8 @@ def controller(
             check_output_file(json_out, field="--json")
         _check_authenticated(link, insecure)
         asm = load_assembly_or_builtin(assembly)
-    except ConfigError as e:
+        hw = _controller_hardware(robot, gripper, cell, record)
+    except UnsnapError as e:  # a bad option, cell file or a missing pyFRI: nothing connected
         raise _fail(err, e, EXIT_USAGE) from None
     try:
         bus = ZenohBus(link)
@@ -364,11 +390,20 @@ def controller(
             wait_first=wait_operator,
             pace=pace,
         )
-        session = _build_session(
-            remote, seed=seed, timeout=timeout, record=record is not None, assembly=asm
-        )
-        remote.feed.state_period = 1.0 / state_rate
-        remote.feed.attach(session.cell)
+        if hw is None:
+            session = _build_session(
+                remote, seed=seed, timeout=timeout, record=record is not None, assembly=asm
+            )
+            remote.feed.state_period = 1.0 / state_rate
+            remote.feed.attach(session.cell)
+        else:
+            from unsnap.teleop.hardware import build_hardware_session
+            from unsnap.teleop.session_config import SessionConfig
+
+            # connects every device or none and waits for the FRI sessions to command
+            session = build_hardware_session(
+                hw, SessionConfig(timeout=timeout), remote, seed=seed, assembly=asm
+            )
         ticks = session.subscribe(
             TickFeed(
                 bus,
@@ -393,6 +428,9 @@ def controller(
     except UnsnapError as e:
         bus.close()
         raise _fail(err, e, EXIT_USAGE) from None
+    finally:
+        if hw is not None:
+            hw.disconnect()
     bus.close()
     link_report = {**remote.report(), "tick_feed": ticks.report()}
     report: dict[str, Any] = {**result.summary(), "notes": result.notes, "link": link_report}
@@ -405,6 +443,27 @@ def controller(
     _print_report(report)
     if not result.success:
         raise typer.Exit(code=EXIT_FAILED)
+
+
+def _controller_hardware(robot: str, gripper: str, cell: Path | None, record: Path | None) -> Any:
+    """The devices of `--cell` for `--robot iiwa --gripper hande` (built, not connected), or
+    None for the simulated cell; UnsnapError names the option that is wrong."""
+    if (robot, gripper) == ("sim", "sim"):
+        if cell is not None:
+            raise ConfigError(
+                "--cell is read with --robot iiwa --gripper hande only; the simulated cell "
+                "stands at its built-in base poses",
+                field="--cell",
+            )
+        return None
+    if record is not None:
+        raise ConfigError(
+            "--record records the simulated cell only, for now: leave it out on hardware",
+            field="--record",
+        )
+    from unsnap.teleop.teleop_cli import hardware_cell
+
+    return hardware_cell(robot, gripper, cell)
 
 
 def _build_session(
