@@ -136,3 +136,30 @@ def test_support_point_moves_to_where_a_pad_first_touches():
         on_pole, np.array([[0.0, 0.0, -1.0]]), radius=0.011, tolerance=0.0005, reach=0.004
     )
     assert not moved[0] and face[0] == -1 and np.allclose(p, on_pole)
+
+
+def test_a_repeat_that_fails_the_patch_test_does_not_stand_in_for_one_that_passes():
+    from unsnap.affordance.grasp_antipodal import ContactPairs
+    from unsnap.affordance.grasp_surface import distinct_pad_pairs
+
+    box = trimesh.creation.box((0.04, 0.04, 0.04))
+    cloud = SurfaceCloud(box)
+    # two repeats of one pair across the box (1.5 mm apart): the first 0.5 mm from an edge
+    # (its patch ends there, under min_patch_radius), the second 2 mm from it
+    y = np.array([0.0195, 0.018])
+    p1 = np.stack([np.full(2, -0.02), y, np.zeros(2)], axis=1)
+    p2 = p1 * [-1, 1, 1]
+    nx = np.tile([1.0, 0, 0], (2, 1))
+    pairs = ContactPairs(
+        p1, -nx, p2, nx, np.zeros(2, np.int64), np.zeros(2, np.int64), np.arange(2)
+    )
+    kept, failed = distinct_pad_pairs(
+        cloud,
+        pairs,
+        radius=0.011,
+        tolerance=0.0005,
+        reach=0.004,
+        min_patch_radius=0.0015,
+        merge_radius=0.0025,
+    )
+    assert kept.tolist() == [1] and failed == 1

@@ -69,6 +69,9 @@ class GraspPlannerConfig:
         contact that passes the cone and pad-patch tests. On the generated curved parts
         2.5 mm gave 21-63 distinct pairs, 1 mm 38-88 in about twice the time (the built-in
         cover's grasps are the same at either) [m].
+    surface_spacing_per_size: ... and at least this fraction of the part's largest extent,
+        so that a large part is not sampled at a small part's density (a 40 mm part: 1 mm;
+        a 0.1 m cylinder 2.5 mm; the 0.8 m cover 20 mm) [-].
     patch_tolerance: the pad-patch test's allowance: within the pad's footprint about a
         contact (a disc of the pad's half width, perpendicular to the squeeze), no surface
         point may stand out beyond the pad plane by more than this (pad compliance) [m].
@@ -103,6 +106,7 @@ class GraspPlannerConfig:
     boundary_margin: float = 0.003
     surface_samples: bool = True
     surface_spacing: float = 0.001
+    surface_spacing_per_size: float = 0.025
     patch_tolerance: float = 0.0005
     min_patch_radius: float = 0.0015
     min_hold_probability: float = 0.0
@@ -129,6 +133,9 @@ class GraspPlannerConfig:
                 f"expected true or false, got {self.surface_samples!r}", field="surface_samples"
             )
         check_range(self.surface_spacing, field="surface_spacing", low=1e-4, high=0.5, unit="m")
+        check_range(
+            self.surface_spacing_per_size, field="surface_spacing_per_size", low=0.0, high=1.0
+        )
         check_range(self.patch_tolerance, field="patch_tolerance", low=0.0, high=0.01, unit="m")
         check_range(self.min_patch_radius, field="min_patch_radius", low=0.0, high=0.05, unit="m")
         check_range(self.min_hold_probability, field="min_hold_probability", low=0.0, high=1.0)

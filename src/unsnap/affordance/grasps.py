@@ -152,7 +152,9 @@ def plan_grasps(
         extra = sample_surface(
             part,
             faces=curved,
-            spacing=cfg.surface_spacing,
+            spacing=max(
+                cfg.surface_spacing, cfg.surface_spacing_per_size * float(part.extents.max())
+            ),
             max_samples=max(1, cfg.max_samples - len(samples)),
             avoid=samples.points,
             avoid_radius=samples.spacing,
