@@ -27,7 +27,6 @@ F64 = NDArray[np.float64]
 
 TURN_AXES = 8  # axes perpendicular to the closing axis, evenly over 180 deg each way
 TURN_ANGLES_DEG = (5.0, 10.0)
-BELOW = 0.005  # [m] points farther below the pad plane than this never become the support
 
 
 def width_drop(
@@ -70,7 +69,11 @@ def width_drop(
     # pad 1 at p1 pushes along +d, pad 2 at p2 along -d
     contacts = np.concatenate([p1, p2])
     squeeze = np.concatenate([d, -d])
-    owner, idx, _, _ = cloud.footprint(contacts, squeeze, radius=radius, reach=reach, min_s=-BELOW)
+    # a point at height s < 0 below the pad plane, within `radius` of the contact, stands
+    # at most s cos t + radius sin t above the plane turned by t through the contact: below
+    # -radius tan t it cannot stand out beyond the contact, which stays in the set
+    below = radius * math.tan(float(t.max())) + 1e-6
+    owner, idx, _, _ = cloud.footprint(contacts, squeeze, radius=radius, reach=reach, min_s=-below)
     # every contact keeps itself, so no footprint is empty
     owner = np.concatenate([owner, np.arange(2 * n)])
     pts = np.concatenate([cloud.points[idx], contacts])

@@ -143,6 +143,8 @@ class SurfaceCloud:
         )
         self.spacing = spacing
         self.tree = cKDTree(self.points)
+        self._samples: I64 = np.flatnonzero(self.faces >= 0)
+        self._sample_tree = cKDTree(self.points[self._samples])
 
     def footprint(
         self,
@@ -152,15 +154,20 @@ class SurfaceCloud:
         radius: float,
         reach: float,
         min_s: float = -math.inf,
+        samples_only: bool = False,
     ) -> tuple[I64, I64, F64, F64]:
         """Cloud points in the footprint cylinders about (n, 3) `contacts` for unit (n, 3)
         `squeeze`: (owner contact, point index, s [m], radial distance [m]), s > 0 beyond
-        the pad plane toward the pad, s in [min_s, reach]; radius and reach as `patch`."""
+        the pad plane toward the pad, s in [min_s, reach]; radius and reach as `patch`;
+        with `samples_only`, the surface samples alone (no vertices)."""
+        tree = self._sample_tree if samples_only else self.tree
         near = cKDTree(contacts).sparse_distance_matrix(
-            self.tree, math.hypot(radius, reach), output_type="ndarray"
+            tree, math.hypot(radius, reach), output_type="ndarray"
         )
         owner = np.asarray(near["i"], dtype=np.int64)
         idx = np.asarray(near["j"], dtype=np.int64)
+        if samples_only:
+            idx = self._samples[idx]
         d = squeeze[owner]
         rel = self.points[idx] - contacts[owner]
         s = -np.einsum("ij,ij->i", rel, d)
@@ -179,11 +186,10 @@ class SurfaceCloud:
         stands out by more than `tolerance` [m]. Returns (points (n, 3), faces (n,), moved
         (n,)); unmoved rows keep their contact and get face -1."""
         n = len(contacts)
+        # the support is a surface sample (it needs a face), never a vertex
         owner, idx, s, _ = self.footprint(
-            contacts, squeeze, radius=radius, reach=reach, min_s=tolerance
+            contacts, squeeze, radius=radius, reach=reach, min_s=tolerance, samples_only=True
         )
-        sample = self.faces[idx] >= 0
-        owner, idx, s = owner[sample], idx[sample], s[sample]
         best = np.full(n, tolerance)
         np.maximum.at(best, owner, s)
         moved = best > tolerance
