@@ -1,7 +1,8 @@
 """Physics check of planned grasps in MuJoCo: the top 20 candidates on several parts hold
 through a lift and the shake; the rig's gripper is the session's; a non-convex part is
 shaken as its convex decomposition, on which a grasp in its hollow holds; the rig detects
-grasps that cannot hold."""
+grasps that cannot hold; the squeeze alone turns an ellipsoid held off its long axis (why
+curved grasps fail), not one held off its short axis."""
 
 from __future__ import annotations
 
@@ -122,6 +123,33 @@ def test_rig_holds_the_best_box_grasp_and_reports_small_slip():
     assert trial.finger_drift < 0.002
     # the part really rose with the gripper
     assert rig.part_position[2] > 0.5 + 0.5 * rig.config.lift_height
+
+
+def test_the_squeeze_turns_an_ellipsoid_toward_its_narrowest_width_without_any_shake():
+    # why curved grasps fail: two flat pads squeezing a curved part turn it until its width
+    # across them is at a local minimum (the pads do work closing); the shake is not needed
+    from unsnap.affordance.grasp_config import GraspPlannerConfig
+    from unsnap.affordance.grasp_shapes import ellipsoid
+
+    part = ellipsoid((0.040, 0.032, 0.026))
+    gs = plan_grasps(part, config=GraspPlannerConfig(max_candidates=2000)).unique()
+    x = gs.T_part_gripper[:, :3, 0]
+
+    def off_axis(k: int, near: np.ndarray) -> int:
+        """The grasp closing within 12 deg of part axis k, farthest from it."""
+        off = np.degrees(np.arccos(np.clip(np.abs(x[:, k]), 0.0, 1.0)))
+        cand = np.flatnonzero(near & (off < 12.0))
+        return int(cand[np.argmax(off[cand])])
+
+    long_axis = off_axis(0, gs.width > 0.038)  # 8.8 deg off when measured
+    short_axis = off_axis(2, gs.width < 0.027)  # 6.1 deg off
+    still = PhysicsCheckConfig(shake_acceleration=0.0, shake_angular_acceleration=0.0)
+    rig = GraspRig(part, config=still)
+    turned = rig.trial(gs.T_part_gripper[long_axis], float(gs.opening[long_axis]))
+    stays = rig.trial(gs.T_part_gripper[short_axis], float(gs.opening[short_axis]))
+    assert not turned.held and turned.slip_angle > np.radians(20), turned.reason
+    assert stays.held and stays.slip_angle < np.radians(5), stays.reason
+    assert turned.slip_position < 0.001  # it turns in place, it does not slide out
 
 
 def test_non_convex_part_is_shaken_as_its_decomposition(tmp_path):
