@@ -81,3 +81,27 @@ def test_cli_reports_distinct_pairs_and_numbers_them():
     # the table's pair column: the best five grasps are on pairs 1..5
     rows = re.findall(r"^\W*(\d+)\W+(\d+)\W+0\.\d{3}", r.output, flags=re.M)
     assert [(int(a), int(b)) for a, b in rows] == [(i, i) for i in range(1, 6)], r.output
+
+
+@pytest.mark.parametrize("seed", range(6))
+def test_lazy_order_equals_the_full_order_of_the_free_candidates(seed):
+    from unsnap.affordance.grasp_diversity import lazy_diverse_order
+
+    rng = np.random.default_rng(seed)
+    n = int(rng.integers(1, 300))
+    group = rng.integers(0, int(rng.integers(1, 40)), n)
+    quality = np.round(rng.random(n), 2)  # ties too
+    free = rng.random(n) < rng.random()
+    asked: list[int] = []
+
+    def is_free(idx):
+        asked.extend(idx.tolist())
+        return free[idx]
+
+    limit = int(rng.integers(1, 120))
+    order, n_asked, n_free = lazy_diverse_order(group, quality, is_free, limit=limit)
+    f = np.flatnonzero(free)
+    expected = f[diverse_order(group[f], quality[f])][:limit]
+    np.testing.assert_array_equal(order, expected)
+    assert n_asked == len(asked) == len(set(asked)) <= n  # nobody is asked twice
+    assert n_free == int(free[asked].sum())

@@ -10,6 +10,8 @@ that much.
 
 from __future__ import annotations
 
+from collections.abc import Callable
+
 import numpy as np
 from numpy.typing import NDArray
 
@@ -17,6 +19,7 @@ from unsnap.affordance.grasp_set import GraspSet
 
 F64 = NDArray[np.float64]
 I64 = NDArray[np.int64]
+B = NDArray[np.bool_]
 
 KEY_RESOLUTION = 1e-7  # [m] contacts equal to this resolution are the same contact
 
@@ -34,6 +37,50 @@ def diverse_order(group: I64, quality: F64) -> I64:
     start = np.flatnonzero(np.r_[True, gs[1:] != gs[:-1]])
     tier[within] = np.arange(n) - np.repeat(start, np.diff(np.r_[start, n]))
     return by_quality[np.lexsort((np.arange(n), tier))]
+
+
+def lazy_diverse_order(
+    group: I64, quality: F64, is_free: Callable[[I64], B], *, limit: int
+) -> tuple[I64, int, int]:
+    """The first `limit` of `diverse_order` over the candidates that `is_free` accepts,
+    asking it only about those needed: each group's candidates best first, until every
+    group has as many free ones as the tiers that fill `limit` take (the rest cannot
+    enter). Returns (order (<= limit,) indices into all candidates, candidates asked,
+    free among them); the same order as `diverse_order` on the free candidates.
+    is_free: (k,) candidate indices -> (k,) bool, asked in batches of one per group."""
+    n = len(quality)
+    by_quality = np.argsort(-quality, kind="stable")
+    g = np.asarray(group)[by_quality]
+    within = np.lexsort((np.arange(n), g))  # by group, each group best first
+    ranked = by_quality[within]  # candidates, grouped, best first in each group
+    gs = g[within]
+    start = np.flatnonzero(np.r_[True, gs[1:] != gs[:-1]]) if n else np.zeros(0, np.int64)
+    end = np.r_[start[1:], n].astype(np.int64)
+    nxt = start.astype(np.int64)  # next candidate to ask, per group
+    n_free = np.zeros(len(start), dtype=np.int64)
+    free_at = np.zeros(n, dtype=bool)  # by position in `ranked`
+    asked = 0
+    need = 1
+    while True:
+        active = np.flatnonzero((n_free < need) & (nxt < end))
+        if len(active) == 0:
+            if int(np.minimum(n_free, need).sum()) >= limit or bool((nxt >= end).all()):
+                break
+            need += 1
+            continue
+        pos = nxt[active]
+        ok = np.asarray(is_free(ranked[pos]), dtype=bool)
+        asked += len(pos)
+        free_at[pos[ok]] = True
+        n_free[active] += ok
+        nxt[active] += 1
+    free = np.sort(ranked[free_at])  # in index order, so ties break as in diverse_order
+    if len(free) == 0:
+        return np.zeros(0, dtype=np.int64), asked, 0
+    # the free candidates found, in diverse order; those of tiers beyond the last needed
+    # are fewer than a full search would find, but come after `limit`
+    sub = diverse_order(np.asarray(group)[free], quality[free])
+    return free[sub][:limit], asked, len(free)
 
 
 def pair_ids(grasps: GraspSet) -> I64:

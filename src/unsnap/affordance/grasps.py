@@ -37,7 +37,7 @@ from unsnap.affordance.grasp_collision import (
     is_mirror_symmetric,
 )
 from unsnap.affordance.grasp_config import GraspPlannerConfig, ScoreWeights
-from unsnap.affordance.grasp_diversity import diverse_order
+from unsnap.affordance.grasp_diversity import lazy_diverse_order
 from unsnap.affordance.grasp_facets import cluster_facets
 from unsnap.affordance.grasp_hold import HOLD_ANGLE_DEG, hold_term
 from unsnap.affordance.grasp_poses import FLIP_Z, retreat, sweep_poses
@@ -228,30 +228,6 @@ def plan_grasps(
     mid = 0.5 * (pairs.p1 + pairs.p2)[pair_idx]
     lap("poses")
 
-    checker = GripperCollisionChecker(
-        part, obst, gripper=gripper, part_closed=closed, part_scene=scene
-    )
-    stats = CollisionStats()
-    interior = mid if closed else None
-    bad = checker.colliding(T, opening, interior_points=interior, stats=stats)
-    if cfg.approach_distance > 0 and (~bad).any():
-        ok = np.flatnonzero(~bad)
-        T_pre = retreat(T[ok], cfg.approach_distance)
-        bad[ok] |= checker.colliding(T_pre, opening[ok], stats=stats)
-    if not all(is_mirror_symmetric(gripper, float(w)) for w in (0.0, gripper.stroke)):
-        # the twins' collision differs: keep a grasp only if both finger orders are free
-        ok = np.flatnonzero(~bad)
-        bad[ok] |= checker.colliding(T[ok] @ FLIP_Z, opening[ok], stats=stats)
-    free = np.flatnonzero(~bad)
-    lap("collision")
-
-    T, pair_idx, depth, width, opening = (
-        T[free],
-        pair_idx[free],
-        depth[free],
-        width[free],
-        opening[free],
-    )
     p1, p2 = pairs.p1[pair_idx], pairs.p2[pair_idx]
     n1, n2 = pairs.n1[pair_idx], pairs.n2[pair_idx]
     c1, c2 = cone_cosines(p1, n1, p2, n2)
@@ -279,9 +255,34 @@ def plan_grasps(
         scoring.combine(terms, curved_weights),
         scoring.combine(terms, cfg.weights),
     ) * scoring.depth_factor(depth, 0.5 * gripper.pad_depth)
-    # distinct pairs first: every pair's best pose, then every pair's second best, ...
-    order = diverse_order(pair_idx, quality)[: cfg.max_candidates]
     lap("scoring")
+
+    checker = GripperCollisionChecker(
+        part, obst, gripper=gripper, part_closed=closed, part_scene=scene
+    )
+    stats = CollisionStats()
+    asymmetric = not all(is_mirror_symmetric(gripper, float(w)) for w in (0.0, gripper.stroke))
+
+    def is_free(idx: NDArray[np.int64]) -> NDArray[np.bool_]:
+        bad = checker.colliding(
+            T[idx], opening[idx], interior_points=mid[idx] if closed else None, stats=stats
+        )
+        if cfg.approach_distance > 0 and (~bad).any():
+            ok = np.flatnonzero(~bad)
+            T_pre = retreat(T[idx[ok]], cfg.approach_distance)
+            bad[ok] |= checker.colliding(T_pre, opening[idx[ok]], stats=stats)
+        if asymmetric and (~bad).any():
+            # the twins' collision differs: keep a grasp only if both finger orders are free
+            ok = np.flatnonzero(~bad)
+            bad[ok] |= checker.colliding(T[idx[ok]] @ FLIP_Z, opening[idx[ok]], stats=stats)
+        return ~bad
+
+    # distinct pairs first: every pair's best collision-free pose, then every pair's second
+    # best, ...; only the poses that can make the list are checked
+    order, n_checked, n_free = lazy_diverse_order(
+        pair_idx, quality, is_free, limit=cfg.max_candidates
+    )
+    lap("collision")
 
     n = len(order)
     rows = np.repeat(order, 2)
@@ -310,8 +311,9 @@ def plan_grasps(
             "pairs_on_curved_surface": int(on_curve.sum()),
             "spacing_m": samples.spacing,
             "pairs": len(pairs),
-            "poses": len(bad),
-            "collision_free": len(free),
+            "poses": len(T),
+            "checked_poses": n_checked,
+            "collision_free": n_free,
             "rejected_palm_ray": stats.palm_ray,
             "rejected_lattice": stats.lattice,
             "checked_fcl": stats.fcl_checked,
