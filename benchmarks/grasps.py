@@ -136,7 +136,8 @@ def main() -> None:
         print(f"\n{name}: {len(mesh.faces)} faces, {len(obstacles)} obstacles")
         print(
             f"  {wall * 1e3:8.1f} ms (median of {args.repeat}), {gs.n_grasps} grasps kept of "
-            f"{c['collision_free']} collision-free / {c['poses']} poses from {c['pairs']} pairs, "
+            f"{c['collision_free']} collision-free of {c['checked_poses']} checked / {c['poses']} "
+            f"poses from {c['pairs']} pairs, "
             f"{c['samples']} samples ({c['samples_surface']} on curved faces)"
         )
         print(
