@@ -362,7 +362,7 @@ def test_the_camera_drives_the_gripper_and_the_arm_holds_without_a_hand(recordin
         valid = tick.hand is not None and tick.hand.valid
         trace.append((tick.t, valid, tick.arms["left"].T_world_tcp[:3, 3]))
         if valid and len(frames) < 3:
-            frames.append(bridge.frame())
+            frames.append(bridge.frame_of(tick))
 
     session.subscribe(watch)
     with op:

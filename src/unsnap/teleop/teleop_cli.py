@@ -124,8 +124,8 @@ def camera_session_viewer(session: Session, viewer: Any, operator: CameraOperato
         _seq = -1
         _camera: CameraView | None = None
 
-        def frame(self) -> Any:
-            f = super().frame()
+        def frame_of(self, tick: Any) -> Any:
+            f = super().frame_of(tick)
             snap = operator.snapshot
             if snap is None:
                 return f
