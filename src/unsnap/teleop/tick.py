@@ -33,8 +33,10 @@ class ArmTick(NamedTuple):
     step; wrench_world: (6,) external wrench at the mount [N, N m], gripper load
     compensated, world frame; mount_force: |F| at the mount as the monitors took it [N]
     (nan before they ran); command: the controller's output (joint command `q`, TCP
-    command `T_world_cmd`, status flags), None in the record before the first tick; gains: the admittance's (M, D, K), (6,) each,
-    in use [kg | kg m^2, N s/m | N m s/rad, N/m | N m/rad].
+    command `T_world_cmd`, status flags), None in the record before the first tick; gains:
+    the admittance's (M, D, K), (6,) each, in use [kg | kg m^2, N s/m | N m s/rad, N/m |
+    N m/rad]. A Tick received over the link (transport/tick_feed.py) has neither command
+    nor gains (None): they stay with the controller.
     """
 
     name: str
@@ -46,7 +48,7 @@ class ArmTick(NamedTuple):
     wrench_world: F64
     mount_force: float
     command: ArmCommand | None
-    gains: tuple[F64, F64, F64]
+    gains: tuple[F64, F64, F64] | None
 
 
 class Selection(NamedTuple):

@@ -156,7 +156,9 @@ class SessionViewer:
         """The pulling arm's admittance (M, D, K) as the last Tick reports it."""
         tick = self._tick
         assert tick is not None, "the session has no record yet"
-        return tick.arms[self.session.config.disassembly_arm].gains
+        gains = tick.arms[self.session.config.disassembly_arm].gains
+        assert gains is not None, "a local session's Tick has the gains"
+        return gains
 
     def running_impedance(self) -> ImpedanceParams:
         """The pulling arm's admittance now, as slider values (x and rx axes)."""
