@@ -40,18 +40,26 @@ def diverse_order(group: I64, quality: F64) -> I64:
 
 
 def lazy_diverse_order(
-    group: I64, quality: F64, is_free: Callable[[I64], B], *, limit: int
+    group: I64,
+    quality: F64,
+    is_free: Callable[[I64], B],
+    *,
+    limit: int,
+    all_below: float = 0.5,
 ) -> tuple[I64, int, int]:
     """The first `limit` of `diverse_order` over the candidates that `is_free` accepts,
     asking it only about those needed: each group's candidates best first, until every
     group has as many free ones as the tiers that fill `limit` take (the rest cannot
     enter). Returns (order (<= limit,) indices into all candidates, candidates asked,
     free among them); the same order as `diverse_order` on the free candidates.
-    is_free: (k,) candidate indices -> (k,) bool, asked in batches of one per group."""
+    is_free: (k,) candidate indices -> (k,) bool, asked in batches: a group still short of
+    free candidates asks for twice as many next time, so a part whose poses mostly collide
+    takes a few rounds, not one per pose; and when fewer than `all_below` of the first
+    round's candidates are free, the rest are asked at once (most would be needed)."""
     n = len(quality)
     by_quality = np.argsort(-quality, kind="stable")
     g = np.asarray(group)[by_quality]
-    within = np.lexsort((np.arange(n), g))  # by group, each group best first
+    within = np.argsort(g, kind="stable")  # by group, each group best first
     ranked = by_quality[within]  # candidates, grouped, best first in each group
     gs = g[within]
     start = np.flatnonzero(np.r_[True, gs[1:] != gs[:-1]]) if n else np.zeros(0, np.int64)
@@ -59,6 +67,7 @@ def lazy_diverse_order(
     nxt = start.astype(np.int64)  # next candidate to ask, per group
     n_free = np.zeros(len(start), dtype=np.int64)
     free_at = np.zeros(n, dtype=bool)  # by position in `ranked`
+    step = np.ones(len(start), dtype=np.int64)  # how many a group asks for next
     asked = 0
     need = 1
     while True:
@@ -68,17 +77,28 @@ def lazy_diverse_order(
                 break
             need += 1
             continue
-        pos = nxt[active]
+        take = np.minimum(step[active], end[active] - nxt[active])
+        owner = np.repeat(active, take)
+        pos = np.repeat(nxt[active] - np.cumsum(take) + take, take) + np.arange(int(take.sum()))
         ok = np.asarray(is_free(ranked[pos]), dtype=bool)
         asked += len(pos)
         free_at[pos[ok]] = True
-        n_free[active] += ok
-        nxt[active] += 1
+        n_free += np.bincount(owner[ok], minlength=len(start))
+        nxt[active] += take
+        step[active] *= 2
+        if asked == len(pos) and ok.mean() < all_below:
+            rest = np.flatnonzero(~free_at)
+            rest = rest[rest >= np.repeat(nxt, end - start)[rest]]  # not asked yet
+            ok = np.asarray(is_free(ranked[rest]), dtype=bool)
+            asked += len(rest)
+            free_at[rest[ok]] = True
+            break
     free = np.sort(ranked[free_at])  # in index order, so ties break as in diverse_order
     if len(free) == 0:
         return np.zeros(0, dtype=np.int64), asked, 0
-    # the free candidates found, in diverse order; those of tiers beyond the last needed
-    # are fewer than a full search would find, but come after `limit`
+    # the free candidates found, in diverse order: the tiers below `need` are complete (each
+    # group's free candidates were asked best first, without gaps); the later tiers are not,
+    # but come after `limit`
     sub = diverse_order(np.asarray(group)[free], quality[free])
     return free[sub][:limit], asked, len(free)
 

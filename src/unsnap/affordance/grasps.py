@@ -228,22 +228,19 @@ def plan_grasps(
     mid = 0.5 * (pairs.p1 + pairs.p2)[pair_idx]
     lap("poses")
 
-    p1, p2 = pairs.p1[pair_idx], pairs.p2[pair_idx]
-    n1, n2 = pairs.n1[pair_idx], pairs.n2[pair_idx]
-    c1, c2 = cone_cosines(p1, n1, p2, n2)
+    # the terms of a pair are computed once per pair, then given to each of its poses
+    c1, c2 = cone_cosines(pairs.p1, pairs.n1, pairs.p2, pairs.n2)
     com = np.asarray(part.center_mass if closed else part.centroid, dtype=float)
     radius = float(np.linalg.norm(part.vertices - com, axis=1).max())
     R_wp = np.eye(3) if R_world_part is None else np.asarray(R_world_part, float)
     preferred = R_wp.T @ np.asarray(cfg.preferred_approach, float)
     pad_area = 2.0 * gripper.finger_half[1] * gripper.pad_depth
     terms = {
-        "alignment": scoring.alignment_term(c1, c2, float(np.cos(cfg.cone_half_angle))),
-        "center_of_mass": scoring.center_of_mass_term(p1, p2, com, radius),
+        "alignment": scoring.alignment_term(c1, c2, float(np.cos(cfg.cone_half_angle)))[pair_idx],
+        "center_of_mass": scoring.center_of_mass_term(pairs.p1, pairs.p2, com, radius)[pair_idx],
         "facet_area": scoring.facet_area_term(
-            facets.face_area_max[pairs.face1[pair_idx]],
-            facets.face_area_max[pairs.face2[pair_idx]],
-            pad_area,
-        ),
+            facets.face_area_max[pairs.face1], facets.face_area_max[pairs.face2], pad_area
+        )[pair_idx],
         "approach": scoring.approach_term(T[:, :3, 2], preferred),
         "hold": hold[pair_idx],
     }
@@ -289,8 +286,9 @@ def plan_grasps(
     twin = np.tile([0, 1], n)
     T_out = T[rows].copy()
     T_out[twin == 1] = T_out[twin == 1] @ FLIP_Z
-    cont = np.stack([p1[rows], p2[rows]], axis=1)
-    norm = np.stack([n1[rows], n2[rows]], axis=1)
+    pr = pair_idx[rows]
+    cont = np.stack([pairs.p1[pr], pairs.p2[pr]], axis=1)
+    norm = np.stack([pairs.n1[pr], pairs.n2[pr]], axis=1)
     cont[twin == 1] = cont[twin == 1][:, ::-1]
     norm[twin == 1] = norm[twin == 1][:, ::-1]
     meta = {
