@@ -147,7 +147,8 @@ def operator(
     into hand commands (target pose of the active gripper, grip) and send them back, until
     the session ends. With --viewer the station also serves the browser viewer: the
     controller's arms, parts, grasp candidates and release arrows, from the Tick records
-    the controller publishes (give the controller's --assembly here too).
+    the controller publishes (give the controller's --assembly here too); its E-STOP stops the
+    controller's session (every arm holds).
 
     With no endpoint given it connects to tcp/127.0.0.1:7447 (a controller on this machine).
 
@@ -188,6 +189,7 @@ def operator(
             port=port,
             on_ready=lambda url: err.print(f"viewer: {url}"),
             mounts=mounts,
+            estop=True,
         ).start()
         if wait_viewer > 0:
             err.print(f"waiting up to {wait_viewer:g} s for a browser on the viewer")
@@ -358,6 +360,7 @@ def controller(
     from unsnap.teleop.transport.bus import ZenohBus
     from unsnap.teleop.transport.config import FreshnessConfig
     from unsnap.teleop.transport.errors import PeerUnreachableError
+    from unsnap.teleop.transport.estop import EStopListener
     from unsnap.teleop.transport.remote_operator import RemoteOperator
     from unsnap.teleop.transport.tick_feed import TickFeed
 
@@ -415,6 +418,7 @@ def controller(
             )
         )
         session.subscribe(_LinkWatch(session, remote, lost_timeout, err))
+        session.subscribe(EStopListener(bus, link.namespace, session))
         err.print(f"controller (seed {seed}) {link.describe()}; waiting for the operator")
         result = session.run()
         _announce_end(remote, session, ticks)

@@ -12,7 +12,8 @@ The viewer's model is built from `assembly` and the arms' mounts (`scene_model.c
 those the station is given (the simulated cell's, or a cell file's), at once, so a page can
 be open before the session starts; else those the first TICK names. A TICK from arms that
 stand elsewhere is drawn with a warning that says so. The page shows no session controls
-(they act in the controller's process: a control that cannot work here is not shown).
+but E-STOP (with `estop=True`): it sends an ESTOP message (teleop/transport/estop.py) that
+the controller acts on; the others act in the controller's process and are not shown.
 """
 
 from __future__ import annotations
@@ -27,10 +28,13 @@ import numpy as np
 from unsnap.robots.cell import ArmMount
 from unsnap.teleop.session_config import MonitorConfig
 from unsnap.teleop.transport.bus import Bus
-from unsnap.teleop.transport.channels import Inbox, Received
-from unsnap.teleop.transport.config import TOPIC_AFFORDANCES, TOPIC_TICK, topic_key
+from unsnap.teleop.transport.channels import Inbox, Outbox, Received
+from unsnap.teleop.transport.config import TOPIC_AFFORDANCES, TOPIC_ESTOP, TOPIC_TICK, topic_key
+from unsnap.teleop.transport.estop import ESTOP, EStopRequest
 from unsnap.teleop.transport.messages import AFFORDANCES, Affordances
 from unsnap.teleop.transport.tick_feed import TICK, RemoteTick
+from unsnap.viz.controls import ESTOP as ESTOP_CONTROL
+from unsnap.viz.controls import EStop
 from unsnap.viz.tick_frames import TickFrames
 
 POLL_S = 0.1  # [s] how long the drawing thread waits for a TICK before looking again
@@ -57,7 +61,8 @@ class RemoteViewer:
     one. assembly: what the controller takes apart (its parts are drawn; default the
     built-in unit); port / host / headless / rate_hz: as `Viewer`'s; on_ready(url): called
     once the viewer is up (the CLI prints the address); mounts: where the arms stand (None:
-    build the viewer at the first TICK, from its mounts)."""
+    build the viewer at the first TICK, from its mounts); estop: show E-STOP, which sends
+    an ESTOP message to the controller (`estops_sent` counts them)."""
 
     def __init__(
         self,
@@ -71,12 +76,17 @@ class RemoteViewer:
         rate_hz: float = 20.0,
         on_ready: Callable[[str | None], None] | None = None,
         mounts: Sequence[ArmMount] | None = None,
+        estop: bool = False,
     ):
         self.assembly = assembly
         self.ticks: Inbox[RemoteTick] = Inbox(bus, topic_key(namespace, TOPIC_TICK), TICK)
         self.affordances: Inbox[Affordances] = Inbox(
             bus, topic_key(namespace, TOPIC_AFFORDANCES), AFFORDANCES
         )
+        self._estop: Outbox[EStopRequest] | None = (
+            Outbox(bus, topic_key(namespace, TOPIC_ESTOP), ESTOP) if estop else None
+        )
+        self.estops_sent = 0
         self._viewer_kw = dict(port=port, host=host, headless=headless, rate_hz=rate_hz)
         self.on_ready = on_ready
         self.viewer: Any = None
@@ -116,7 +126,8 @@ class RemoteViewer:
             title="unsnap operator",
             **self._viewer_kw,  # type: ignore[arg-type]
         )
-        self.viewer.controls.show(())
+        self.viewer.controls.show((ESTOP_CONTROL,) if self._estop is not None else ())
+        self.viewer.commands.subscribe(self._on_command)
         self.mounts = mounts
         self.frames = TickFrames(
             target_part=asm.target,
@@ -161,6 +172,16 @@ class RemoteViewer:
         self.viewer.submit(frame)
         self.drawn += 1
         return True
+
+    def _on_command(self, cmd: Any) -> None:
+        """In the page's callback: an E-STOP goes to the controller at once (three times: a
+        reconnecting link may miss one; the controller acts on the first)."""
+        if not isinstance(cmd, EStop) or self._estop is None or self.estops_sent:
+            return
+        t = self.last.tick.t if self.last is not None else 0.0
+        for _ in range(3):
+            self._estop.send(EStopRequest(t))
+            self.estops_sent += 1
 
     def _shown(self, arm: str) -> tuple[tuple[Any, ...], tuple[Any, ...]]:
         """The candidates and arrows of the newest AFFORDANCES for `arm`; the same tuples

@@ -2,13 +2,15 @@
 operator's page in Debian's chromium (Playwright, never a browser download): the page shows
 the controller's grasp candidates, then its release arrows, and the arms moving (a TCP the
 HUD gives moves, and so do the canvas's pixels where the arms are drawn), all drawn
-from the Tick records the controller sends; at the end the banner gives the result.
+from the Tick records the controller sends; the page's E-STOP, its only control, stops the
+controller's session, and the banner says so.
 
 The test waits on what the page and the processes show (markers), never on wall-clock time
 bounds; the limits only stop a hung run. Screenshots go to $UNSNAP_TEST_ARTIFACTS/viz."""
 
 from __future__ import annotations
 
+import json
 import re
 import time
 from pathlib import Path
@@ -62,7 +64,7 @@ def test_the_operator_page_shows_candidates_arrows_and_moving_arms(tmp_path: Pat
         *("--lost-timeout", "30", "--pace", "0.25"),  # slow motion: the page keeps up
         # chromium's software rendering and the operator share two busy cores: a command a
         # second late is load, not a lost link (staleness is tested in test_remote_session)
-        *("--max-age", "2", "--max-lag", "2"),
+        *("--max-age", "2", "--max-lag", "2", "--json", str(tmp_path / "report.json")),
         log=clog,
     )
     op = start(
@@ -93,8 +95,11 @@ def test_the_operator_page_shows_candidates_arrows_and_moving_arms(tmp_path: Pat
             assert shot1 != shot0  # the drawn arm moved with it
             page.get_by_text(re.compile(r"release arrow")).first.wait_for(timeout=LIMIT_MS)
             page.screenshot(path=str(out / "operator_arrows.png"))
+            # The station's E-STOP stops the controller's session (its only control).
+            assert not page.get_by_role("button", name="Pause").is_visible()
+            page.get_by_role("button", name="E-STOP").click(force=True)
             verdict = _wait(
-                page, lambda: re.search(r"(SUCCESS|FAILED)[^\n]*", _text(page)), "a result"
+                page, lambda: re.search(r"FAILED[^\n]*operator e-stop", _text(page)), "the e-stop"
             )
             page.screenshot(path=str(out / "operator_ended.png"))
         code = ctrl.wait(300)
@@ -107,6 +112,9 @@ def test_the_operator_page_shows_candidates_arrows_and_moving_arms(tmp_path: Pat
         f"TCPs {first.tolist()} -> {moved.tolist()} mm; banner {verdict[0]!r}; controller exit {code}; "
         f"{feed[0] if feed else 'no tick feed line'}"
     )
+    assert code == 1 and "phase failed (operator e-stop)" in report, report
+    notes = json.loads((tmp_path / "report.json").read_text())["notes"]
+    assert any("operator station E-STOP" in n for n in notes), notes
     assert feed is not None, report
     rate = re.search(r"(\d+)/s, (\d+) kB/s", feed[0])
     assert rate is not None and int(rate[1]) <= 30, feed[0]

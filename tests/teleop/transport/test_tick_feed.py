@@ -99,3 +99,33 @@ def test_a_malformed_tick_is_refused_with_its_field() -> None:
     }
     with pytest.raises(MessageError, match="phase"):
         TICK.decode(json.dumps(good).encode())
+
+
+@pytest.mark.slow  # the session's affordances, the viewer's model
+def test_the_station_pages_estop_stops_the_controllers_session() -> None:
+    from unsnap.robots.sim.cell import CellConfig
+    from unsnap.teleop.phases import Failure, Phase
+    from unsnap.teleop.transport.estop import EStopListener
+    from unsnap.viz.memory import MemoryGui
+    from unsnap.viz.remote_viewer import RemoteViewer
+
+    session = build_session(SessionConfig(timeout=30.0), seed=1)
+    bus = MemoryBus()
+    listener = session.subscribe(EStopListener(bus, NS, session))
+    remote = RemoteViewer(
+        bus, NS, assembly=load_builtin(), headless=True, mounts=CellConfig().arms, estop=True
+    )
+    gui = remote.viewer.gui
+    assert isinstance(gui, MemoryGui)
+    assert gui["controls/estop"].props.get("visible", True)  # the only control shown
+    assert not gui["controls/pause"].props.get("visible", True)
+    for _ in range(20):
+        session.tick()
+    gui.click("controls/estop")  # what the page's button does
+    assert remote.estops_sent == 3 and listener.requests == 3
+    session.tick()  # the listener sees it at the end of this tick: e-stop
+    tick = session.tick()  # and the next one ends the session, every arm holding
+    assert tick is not None and tick.phase is Phase.FAILED
+    assert session.log.failure is Failure.ESTOP
+    assert any("operator station E-STOP" in n for n in session.notes)
+    remote.close()
