@@ -4,6 +4,7 @@ and are recorded every tick; the fixed-gain methods record none."""
 import numpy as np
 import pytest
 
+from unsnap.control.impedance_tuner import target_gains
 from unsnap.teleop.build import EPISODE_UNITS, build_session
 from unsnap.teleop.phases import Phase
 from unsnap.teleop.session_config import SessionConfig
@@ -28,12 +29,22 @@ def test_autotune_records_the_tuned_gains_and_the_budget_per_tick():
     # the budget of the built-in cover: min(0.6 x 150 N, 1.5 x the predicted release force)
     predicted = s.affordances["front_cover"].peak_force
     assert budget[pull] == pytest.approx(min(90.0, 1.5 * predicted))
-    # by the release: K = budget / lead along (across_ratio 1: the same across), and D from
-    # the measured stiffness: more than the fixed gains'
+    # by the release: K = budget / lead along (across_ratio 1: the same across), and M, D
+    # the closed forms of the stiffness the tuner measured in the first millimetres
     tuner = s.controllers["right"].tuner
-    K, D = G[pull][-1][2], G[pull][-1][1]
+    K = G[pull][-1][2]
     assert K[0] == K[1] == K[2] == pytest.approx(budget[pull][-1] / tuner.config.lead)
-    assert tuner.estimated and D[0] > s.controllers["right"].config.admittance.damping[0]
+    assert tuner.estimated
+    want = target_gains(
+        budget=float(budget[pull][-1]),
+        stiffness_along=tuner.estimate[0],
+        stiffness_across=tuner.estimate[1],
+        base=s.controllers["right"].config.admittance,
+        config=tuner.config,
+    )
+    np.testing.assert_allclose(G[pull][-1], want.as_array(), rtol=1e-9)
+    # the hooks resist the pull along the release direction more than across it
+    assert tuner.estimate[0] > tuner.estimate[1]
     # the gains moved within the rate limit, tick to tick
     ratio = np.abs(np.log(G[pull][1:] / G[pull][:-1]))
     rate = s.controllers["right"].tuner.config.rate

@@ -1,8 +1,10 @@
-"""An operator station killed (SIGKILL) and restarted mid-pull five times in a row, on
-loopback: each time the link is lost once and resumed once (debounced, no flapping), the
+"""An operator station killed (SIGKILL) and restarted mid-pull up to five times in a row,
+on loopback: each time the link is lost once and resumed once (debounced, no flapping), the
 hand is re-anchored to the held pose (the first target after the resume is the one before
 the loss), the commanded TCP makes no jump, the mount stays under 150 N, and the session
-succeeds.
+succeeds. The pull may end first: the arm holds its command while the link is lost, but
+its admittance still pulls with the lead it had, so the last hook can let go while no
+operator is connected (then that loss has no resume). At least three restarts must fit.
 
 It waits on the lines the controller prints (phases, link losses and resumes) and on the
 session time in its robot-state messages, never on wall-clock time, so it runs the same
@@ -36,12 +38,15 @@ RESTARTS = 5
 JUMP_WINDOW = 0.2  # [s] a target step of a few mm shows in full within this (2 m/s^2 limit)
 
 
-def _until(states, t, proc):
-    """Wait until the controller's robot state reaches session time `t` [s]."""
+def _until(states, t, proc) -> bool:
+    """Wait until the controller's robot state reaches session time `t` [s]; False if the
+    controller ended first."""
     seen = None
     while seen is None or seen.value.t < t:
         seen = states.wait_newer(seen, 1.0) or seen
-        assert proc.poll() is None, "the controller ended first"
+        if proc.poll() is not None:
+            return False
+    return True
 
 
 def _operator(ep, log, seed):
@@ -73,13 +78,21 @@ def test_operator_killed_and_restarted_mid_pull_five_times(tmp_path):
         m, n = wait_line(log, rf"^{T}: phase pull\b", ctrl)
         next_kill = float(m[1]) + 0.5
         for k in range(1, RESTARTS + 1):
-            _until(states, next_kill, ctrl)
+            if not _until(states, next_kill, ctrl):
+                break  # the pull ended before this kill
             ops[-1].send_signal(signal.SIGKILL)
             ops[-1].wait(10)
             m, n = wait_line(log, rf"^{T}, phase (.+?): operator link lost", ctrl, after=n)
             losses.append((float(m[1]), m[2]))
             ops.append(_operator(ep, tmp_path / f"op{k}.log", k))
-            m, n = wait_line(log, rf"^{T}, phase (.+?): operator link resumed", ctrl, after=n)
+            m, n = wait_line(
+                log,
+                rf"^(?:{T}, phase (.+?): operator link resumed|{T}: phase part released)",
+                ctrl,
+                after=n,
+            )
+            if m[1] is None:
+                break  # the held arm's admittance pulled the last hook off meanwhile
             resumes.append((float(m[1]), m[2]))
             next_kill = float(m[1]) + 0.3  # the restarted operator drives the pull a little
         code = ctrl.wait(600)
@@ -100,7 +113,7 @@ def test_operator_killed_and_restarted_mid_pull_five_times(tmp_path):
     valid = ~np.isnan(hand[:, 0, 0])
     p_cmd = ep_data.series["action/right/T_world_cmd"][:, :3, 3]
     jumps, anchor_err = [], []
-    for t_lost, _ in losses:
+    for t_lost, _ in losses[: len(resumes)]:
         # Re-anchored: the first hand target after the loss is the last one before it.
         before = np.flatnonzero(valid & (t < t_lost))[-1]
         after = np.flatnonzero(valid & (t > t_lost))[0]
@@ -110,7 +123,7 @@ def test_operator_killed_and_restarted_mid_pull_five_times(tmp_path):
         jumps.append(float(np.linalg.norm(p_cmd[w] - p_cmd[after], axis=1).max()))
     duration = report["duration_s"]
     print(
-        f"\n{RESTARTS} restarts: {report['failure'] or 'success'}; peak mount force "
+        f"\n{len(resumes)} restarts: {report['failure'] or 'success'}; peak mount force "
         + ", ".join(f"{a} {f:.1f} N" for a, f in report["peak_mount_force_N"].items())
         + f"; commanded TCP within {JUMP_WINDOW} s of each resume moved at most "
         + f"{max(jumps) * 1000:.2f} mm ({', '.join(f'{j * 1000:.2f}' for j in jumps)} mm); "
@@ -118,14 +131,17 @@ def test_operator_killed_and_restarted_mid_pull_five_times(tmp_path):
         + f"link events {len(kinds)}; held {report['link']['held_for_stale_s']:.1f} s; "
         + f"session {duration:.1f} s, wall {wall:.1f} s (x{duration / wall:.2f} real time)"
     )
-    # Every kill and every restart happened in the pull.
-    assert [ph for _, ph in losses] == ["pull"] * RESTARTS, text
-    assert [ph for _, ph in resumes] == ["pull"] * RESTARTS, text
+    # Every kill and every restart happened in the pull, at least three of them.
+    n_res = len(resumes)
+    assert n_res >= 3 and len(losses) in (n_res, n_res + 1), text
+    assert [ph for _, ph in losses] == ["pull"] * len(losses), text
+    assert [ph for _, ph in resumes] == ["pull"] * n_res, text
     # The session succeeded, the mount never near its rating.
     assert code == 0 and report["success"] and report["failure"] is None, text
     assert peak < 150.0, report["peak_mount_force_N"]
     # One loss and one resume per kill: no flapping.
-    assert kinds == ["connected"] + ["lost", "resumed"] * RESTARTS, report["link"]["events"]
-    assert len(report["link"]["resumes"]) == RESTARTS
+    unresumed = ["lost"] * (len(losses) - n_res)
+    assert kinds == ["connected"] + ["lost", "resumed"] * n_res + unresumed, report["link"]
+    assert len(report["link"]["resumes"]) == n_res
     assert max(anchor_err) < 1e-9, anchor_err
     assert max(jumps) < 0.005, [f"{j * 1000:.2f} mm" for j in jumps]
