@@ -75,3 +75,30 @@ def test_report_becomes_chained_arrows_in_the_part_frame() -> None:
     world = directions_from_report(report, include_part=False)
     assert len(world) == 2 and world[1].part == "world"
     np.testing.assert_allclose(world[1].origin, side.start)
+
+
+def test_unsnap_view_and_the_session_viewer_draw_the_same_arrows() -> None:
+    """One length rule for every view: the session's arrows (which the pull follows, at
+    least 20 mm each) and the affordance's (a release travel of 2-3 mm) are drawn alike."""
+    from unsnap.affordance.directions import estimate_directions
+    from unsnap.assembly import load_builtin
+    from unsnap.teleop.affordances import part_affordances
+    from unsnap.teleop.view import Arrow
+    from unsnap.viz.tick_frames import arrows_view
+
+    asm = load_builtin()
+    T = asm.part(asm.target).T_world_part
+    R, p = T[:3, :3], T[:3, 3]
+    report = estimate_directions(asm)
+    static = next(
+        d for d in directions_from_report(report, T_world_part=T) if d.mate.endswith(" pull")
+    )
+    aff = part_affordances(asm, parts=(asm.target,))[asm.target]
+    world = tuple(Arrow(R @ a.start + p, R @ a.direction, a.length) for a in aff.arrows)
+    assert len(world) == 2 and world[0].length < ARROW_MIN_LENGTH  # followed: 20 mm
+    live = arrows_view(world, asm.target, aff.peak_force)
+    np.testing.assert_allclose(R @ static.origin + p, live.origin, atol=1e-9)
+    np.testing.assert_allclose(static.steps @ R.T, live.steps, atol=1e-9)
+    assert np.linalg.norm(live.steps[0]) == pytest.approx(ARROW_MIN_LENGTH)
+    assert static.kind == live.kind == "diagonal"
+    assert static.peak_force == pytest.approx(live.peak_force)

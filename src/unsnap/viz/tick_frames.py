@@ -25,6 +25,7 @@ from unsnap.viz.frame import (
     HandView,
     ViewerFrame,
 )
+from unsnap.viz.sources import display_steps
 
 # Session notes that are information, not warnings.
 INFO_NOTE = re.compile(r"candidates reachable$")
@@ -57,8 +58,11 @@ def candidates_view(candidates: tuple[Candidate, ...], arm: str) -> GraspCandida
 
 
 def arrows_view(arrows: tuple[Arrow, ...], part: str, peak_force: float) -> DirectionView:
-    """The operator view's disassembly arrows (world frame, chained) as one direction."""
-    steps = np.array([a.direction * a.length for a in arrows[:2]])
+    """The operator view's disassembly arrows (world frame, chained) as one direction,
+    drawn by the one length rule of every view (`viz.sources.display_steps`, as
+    `unsnap view` draws the affordance's arrows): the arrows the session follows keep
+    their own lengths."""
+    steps = display_steps([a.direction * a.length for a in arrows[:2]])
     return DirectionView(
         mate=f"{part} pull",
         part=WORLD,
