@@ -116,3 +116,21 @@ def test_the_dropdown_follows_the_session_without_sending_commands() -> None:
     assert v.commands.drain() == []
     v.update(ViewerFrame(active_arm="nobody"))  # unknown arms are not shown
     assert gui.value("controls/arm") == "right"
+
+
+def test_a_folder_with_nothing_shown_in_it_is_hidden() -> None:
+    """The operator station shows E-STOP only: no empty Impedance folder; a view with no
+    session shows neither folder."""
+    from unsnap.viz.controls import CONTROLS_FOLDER, ESTOP, IMPEDANCE, IMPEDANCE_FOLDER
+
+    v, gui = _gui()
+    assert gui[CONTROLS_FOLDER].label == "Controls"
+    assert gui["impedance/stiffness"].folder == "Impedance"
+    v.controls.show((ESTOP,))
+    assert gui[CONTROLS_FOLDER].props["visible"] and gui["controls/estop"].props["visible"]
+    assert not gui[IMPEDANCE_FOLDER].props["visible"]
+    v.controls.show(())
+    assert not gui[CONTROLS_FOLDER].props["visible"]
+    assert not gui[IMPEDANCE_FOLDER].props["visible"]
+    v.controls.show((IMPEDANCE,))
+    assert gui[IMPEDANCE_FOLDER].props["visible"] and not gui[CONTROLS_FOLDER].props["visible"]

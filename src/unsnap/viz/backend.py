@@ -102,7 +102,9 @@ class SceneBackend(Protocol):
 
 
 class GuiBackend(Protocol):
-    def folder(self, label: str) -> contextlib.AbstractContextManager[None]: ...
+    def folder(
+        self, label: str, key: str | None = None
+    ) -> contextlib.AbstractContextManager[None]: ...
 
     def add_button(
         self, key: str, label: str, *, on_click: Callable[[], None], color: str | None = None

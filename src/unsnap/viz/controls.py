@@ -96,6 +96,7 @@ PAUSE, ESTOP, RESET, ARM, IMPEDANCE = "pause", "estop", "reset", "arm", "impedan
 ALL_CONTROLS = (PAUSE, ESTOP, RESET, ARM, IMPEDANCE)
 IMPEDANCE_NOTE = "impedance/note"
 ENDED = "controls/ended"  # the end-of-session window
+CONTROLS_FOLDER, IMPEDANCE_FOLDER = "folder/controls", "folder/impedance"
 ENDED_TITLE = "Session ended"
 
 
@@ -214,7 +215,7 @@ class Controls:
         self._sync = threading.local()
         self._shown_arm = active_arm if active_arm in self.arms else (arms[0] if arms else None)
         put = commands.put
-        with gui.folder("Controls"):
+        with gui.folder("Controls", key=CONTROLS_FOLDER):
             gui.add_button("controls/start", "Resume", on_click=lambda: put(Start()), color="green")
             gui.add_button("controls/pause", "Pause", on_click=lambda: put(Pause()))
             gui.add_button("controls/estop", "E-STOP", on_click=lambda: put(EStop()), color="red")
@@ -227,7 +228,7 @@ class Controls:
                     value=self._shown_arm or arms[0],
                     on_change=self._on_arm,
                 )
-        with gui.folder("Impedance"):
+        with gui.folder("Impedance", key=IMPEDANCE_FOLDER):
             for key, label, low, high, step in IMPEDANCE_SLIDERS:
                 value = min(high, max(low, float(getattr(self.impedance, key))))
                 gui.add_slider(
@@ -263,6 +264,10 @@ class Controls:
         for g in ALL_CONTROLS:
             for key in self._keys(g):
                 self.gui.set(key, visible=g in self.shown)
+        # a folder with nothing shown in it is not shown either
+        buttons = any(g in self.shown and self._keys(g) for g in (PAUSE, ESTOP, RESET, ARM))
+        self.gui.set(CONTROLS_FOLDER, visible=buttons)
+        self.gui.set(IMPEDANCE_FOLDER, visible=IMPEDANCE in self.shown)
         self._paused_shown = None
         self._ended = None
         self.gui.close_modal(ENDED)

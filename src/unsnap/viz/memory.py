@@ -253,7 +253,9 @@ class MemoryGui:
 
     # -- GuiBackend
     @contextlib.contextmanager
-    def folder(self, label: str) -> Iterator[None]:
+    def folder(self, label: str, key: str | None = None) -> Iterator[None]:
+        if key is not None:
+            self._add(key, "folder", label, None)
         self._folders.append(label)
         try:
             yield

@@ -209,8 +209,11 @@ class ViserGui:
             raise SceneError(f"no GUI widget {key!r}") from None
 
     @contextlib.contextmanager
-    def folder(self, label: str) -> Iterator[None]:
-        with self._gui.add_folder(label):
+    def folder(self, label: str, key: str | None = None) -> Iterator[None]:
+        """Widgets added inside go into a folder; with `key` it can be hidden by `set`."""
+        with self._gui.add_folder(label) as h:
+            if key is not None:
+                self._handles[key] = h
             yield
 
     def add_button(
