@@ -8,12 +8,18 @@ from unsnap.control.impedance_tuner import target_gains
 from unsnap.teleop.build import EPISODE_UNITS, build_session
 from unsnap.teleop.phases import Phase
 from unsnap.teleop.session_config import SessionConfig
+from unsnap.viz.hud import arm_text
+from unsnap.viz.tick_frames import TickFrames
 
 
 @pytest.mark.slow
 def test_autotune_records_the_tuned_gains_and_the_budget_per_tick():
     s = build_session(SessionConfig(autotune=True, timeout=30.0), seed=1, record=True)
     assert s.controllers["right"].tuner is not None and s.controllers["left"].tuner is None
+    # what the viewer shows of the pull's Ticks
+    frames = TickFrames(target_part="front_cover", force_limit=150.0, torque_limit=15.0)
+    shown = []
+    s.subscribe(lambda tk: shown.append(frames.frame(tk)) if tk.phase is Phase.PULL else None)
     r = s.run()
     assert r.success, r.phase_log.transitions[-1]
     ep = s.recorder.episode({})
@@ -45,6 +51,13 @@ def test_autotune_records_the_tuned_gains_and_the_budget_per_tick():
     np.testing.assert_allclose(G[pull][-1], want.as_array(), rtol=1e-9)
     # the hooks resist the pull along the release direction more than across it
     assert tuner.estimate[0] > tuner.estimate[1]
+    # the viewer shows the pulling arm's K and budget as the tuner has them, none for the
+    # locked fixing arm
+    arms = {a.name: a for a in shown[-1].arms}
+    assert arms["right"].force_budget == pytest.approx(budget[pull][-1])
+    np.testing.assert_allclose(arms["right"].stiffness, K[:3])
+    assert arms["left"].stiffness is None and arms["left"].force_budget is None
+    assert f"budget {budget[pull][-1]:.0f} N" in arm_text(arms["right"])
     # the gains moved within the rate limit, tick to tick
     ratio = np.abs(np.log(G[pull][1:] / G[pull][:-1]))
     rate = s.controllers["right"].tuner.config.rate

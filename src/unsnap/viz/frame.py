@@ -57,6 +57,9 @@ class ArmStatus:
     the norms). force_limit [N] and torque_limit [N m] are the overload limits of the mount.
     mode: the controller mode ("POSITION", "HYBRID", "LOCKED", ...); free text.
     tcp_position: (3,) the measured TCP in the world [m], None when unknown.
+    stiffness: (3,) the admittance's translational K in use [N/m] (along the release
+    direction and across it when the impedance tuner sets them), None when no admittance
+    acts; force_budget: the tuner's force budget [N], None without a tuner.
     """
 
     name: str
@@ -66,6 +69,8 @@ class ArmStatus:
     mode: str = ""
     gripper_width: float | None = None  # [m]
     tcp_position: F64 | None = None
+    stiffness: F64 | None = None  # [N/m]
+    force_budget: float | None = None  # [N]
 
     @property
     def force(self) -> float:

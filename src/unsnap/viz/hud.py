@@ -71,9 +71,15 @@ def arm_text(a: ArmStatus) -> str:
     if a.tcp_position is not None:
         x, y, z = (1000.0 * float(v) for v in a.tcp_position)
         grip += f"  \nTCP ({x:.0f}, {y:.0f}, {z:.0f}) mm"
+    gains = ""
+    if a.stiffness is not None:
+        gains = "  \nK " + " / ".join(f"{k:.0f}" for k in a.stiffness) + " N/m"
+        if a.force_budget is not None:
+            gains += f" · budget {a.force_budget:.0f} N"
     return (
         f"**{a.name}**{mode}{grip}  \n"
         f"|F| {a.force:.1f} / {a.force_limit:.0f} N · |τ| {a.torque:.2f} / {a.torque_limit:.1f} N m"
+        f"{gains}"
     )
 
 

@@ -14,9 +14,10 @@ from dataclasses import replace
 
 import numpy as np
 
+from unsnap.control.modes import ArmMode
 from unsnap.geometry.se3 import transform_inverse
 from unsnap.models.hande import HANDE
-from unsnap.teleop.tick import Tick
+from unsnap.teleop.tick import ArmTick, Tick
 from unsnap.teleop.view import Arrow, Candidate
 from unsnap.viz.frame import (
     ArmStatus,
@@ -73,6 +74,19 @@ def arrows_view(arrows: tuple[Arrow, ...], part: str, peak_force: float) -> Dire
     )
 
 
+def _stiffness(a: ArmTick) -> np.ndarray | None:
+    """The translational K in use while the admittance acts (HYBRID), else None."""
+    if a.gains is None or a.mode is not ArmMode.HYBRID:
+        return None
+    return np.asarray(a.gains[2][:3], dtype=float)
+
+
+def _budget(a: ArmTick) -> float | None:
+    """The impedance tuner's force budget [N] this tick, None without a tuner."""
+    tuning = None if a.command is None else a.command.tuning
+    return None if tuning is None else float(tuning.budget)
+
+
 class TickFrames:
     """Turns Ticks into `ViewerFrame`s for one session: target_part (the banner, the arrows'
     label), the mounts' force_limit [N] and torque_limit [N m] (the gauges), and the hooks
@@ -117,6 +131,8 @@ class TickFrames:
                 mode=str(a.mode).upper(),
                 gripper_width=a.gripper_width if np.isfinite(a.gripper_width) else None,
                 tcp_position=a.T_world_tcp[:3, 3],
+                stiffness=_stiffness(a),
+                force_budget=_budget(a),
             )
             for name, a in tick.arms.items()
         )
