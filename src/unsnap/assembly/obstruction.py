@@ -5,22 +5,32 @@ simulated cell decomposes them into its collision boxes, so both see the same bo
 
 from __future__ import annotations
 
+from collections import OrderedDict
+
 import trimesh
 
 from unsnap.assembly.hook_geometry import engagement_box
 from unsnap.assembly.model import Assembly
 
-_BODY_CACHE: dict[int, dict[str, trimesh.Trimesh]] = {}
+# id(assembly) -> (the assembly, its meshes). The entry holds the assembly itself: an id is
+# only unique among live objects, and a later assembly that got a freed one's id must not
+# be handed that one's meshes (it was: an experiment over 20 generated assemblies, whose
+# workers load and drop them, shook a housing built from another file's geometry).
+_BODY_CACHE: OrderedDict[int, tuple[Assembly, dict[str, trimesh.Trimesh]]] = OrderedDict()
+BODY_CACHE_SIZE = 8
 
 
 def body_meshes(assembly: Assembly) -> dict[str, trimesh.Trimesh]:
     """Each part's mesh in the world at the assembled pose, with every mate's engagement
     region (tongue, lip, window) cut away, so the hooks never count as obstructions.
 
-    Cached per assembly object; treat the meshes as read-only."""
+    Cached per assembly object (the last `BODY_CACHE_SIZE`); treat the meshes as
+    read-only."""
     key = id(assembly)
-    if key in _BODY_CACHE:
-        return _BODY_CACHE[key]
+    hit = _BODY_CACHE.get(key)
+    if hit is not None and hit[0] is assembly:
+        _BODY_CACHE.move_to_end(key)
+        return hit[1]
     boxes = []
     for m in assembly.mates:
         T_part_box, ext = engagement_box(m)
@@ -40,5 +50,8 @@ def body_meshes(assembly: Assembly) -> dict[str, trimesh.Trimesh]:
         if mine and mesh.is_watertight:
             mesh = trimesh.boolean.difference([mesh, *mine], engine="manifold")
         out[name] = mesh
-    _BODY_CACHE[key] = out
+    _BODY_CACHE[key] = (assembly, out)
+    _BODY_CACHE.move_to_end(key)
+    while len(_BODY_CACHE) > BODY_CACHE_SIZE:
+        _BODY_CACHE.popitem(last=False)
     return out
