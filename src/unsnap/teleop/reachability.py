@@ -36,6 +36,8 @@ from unsnap.teleop.trajectory import MinJerkReach
 FOLLOW_WAYPOINTS = 60
 FOLLOW_STEPS = 4
 FOLLOW_DT = 0.01  # [s]
+FOLLOW_SETTLE = 1.0  # [s] a fast reach is followed this long after the command arrived
+ARRIVED = 1e-12  # [m, -] the limited command is on the goal
 # How far inside the IK's joint range a followed reach must stay (the IK's own margin is
 # 2 deg): the operator's aim and the tracker's noise move the path by a few millimetres,
 # which near the elbow's limit is a degree or more.
@@ -116,18 +118,27 @@ def follows(
 
 def _limited_reach(T_start: F64, T_goal: F64, limits: CartesianLimits) -> Iterator[F64]:
     """The commands a Cartesian limiter gives, every FOLLOW_DT, toward a goal that is
-    there from the start, until it has arrived (and a few steps to settle)."""
+    there from the start, until it has arrived, then the goal for FOLLOW_SETTLE [s] while
+    the arm settles on it (at most the time to arrive at the speed limits, plus that)."""
     lim = CartesianLimiter(limits, FOLLOW_DT)
     lim.reset(T_start)
-    dist = float(np.linalg.norm(T_goal[:3, 3] - T_start[:3, 3]))
+    goal = T_goal[:3, 3]
+    dist = float(np.linalg.norm(goal - T_start[:3, 3]))
     turn = float(np.linalg.norm(rotvec_between(T_goal[:3, :3], T_start[:3, :3])))
-    # time to arrive at the speed limits, plus braking, plus settling
-    t_max = dist / limits.linear_speed + turn / limits.angular_speed + 1.0
+    settle = round(FOLLOW_SETTLE / FOLLOW_DT)
+    t_max = dist / limits.linear_speed + turn / limits.angular_speed + FOLLOW_SETTLE
     for _ in range(int(t_max / FOLLOW_DT) + 1):
         T = lim.step(T_goal)
         yield T
-        if lim.v == (0.0, 0.0, 0.0) and lim.w == (0.0, 0.0, 0.0):
-            return
+        if (
+            float(np.abs(lim.p - goal).max()) < ARRIVED
+            and float(np.abs(lim.R - T_goal[:3, :3]).max()) < ARRIVED
+        ):
+            break  # landed: from here on the limiter gives the goal to the last bits
+    else:
+        return
+    for _ in range(settle):
+        yield T_goal
 
 
 # Answers of `reachable_mask` by their inputs: the trials of an experiment in one worker
