@@ -52,3 +52,27 @@ def viewer_page(url: str | None, *, width: int = 900, height: int = 600) -> Iter
             yield page
         finally:
             browser.close()
+
+
+def builtin_session_viewer(port: int, **bridge: Any) -> tuple[Any, Any, Any]:
+    """(session, viewer, bridge): a seed-1 session on the built-in unit and its browser
+    viewer on `port` at 10 Hz (a light load on a small machine; the HUD needs no more),
+    attached through a `SessionViewer` made with `bridge`'s options."""
+    from unsnap.assembly.builtin import load_builtin
+    from unsnap.teleop.build import build_session
+    from unsnap.viz.session_viewer import SessionViewer
+    from unsnap.viz.sources import hooks_from_assembly
+    from unsnap.viz.viewer import Viewer
+
+    session = build_session(seed=1)
+    asm = load_builtin()
+    viewer = Viewer(
+        session.cell.model,
+        hooks=hooks_from_assembly(asm),
+        translucent=(asm.target,),
+        port=port,
+        rate_hz=10.0,
+    )
+    b = SessionViewer(session, viewer, **bridge)
+    b.attach()
+    return session, viewer, b

@@ -17,7 +17,7 @@ from typing import Any
 import numpy as np
 import pytest
 
-from tests.viz.browser import BROWSER_MARKS, artifacts, viewer_page
+from tests.viz.browser import BROWSER_MARKS, artifacts, builtin_session_viewer, viewer_page
 
 pytestmark = BROWSER_MARKS
 
@@ -30,25 +30,10 @@ def _shown_time(page: Any) -> float | None:
 
 
 def test_pause_resume_and_the_result_banner_in_the_browser(free_port: int, tmp_path: Path) -> None:
-    from unsnap.assembly.builtin import load_builtin
-    from unsnap.teleop.build import build_session
     from unsnap.viz import EStop
-    from unsnap.viz.session_viewer import SessionViewer
-    from unsnap.viz.sources import hooks_from_assembly
-    from unsnap.viz.viewer import Viewer
 
     out = artifacts(tmp_path)
-    session = build_session(seed=1)
-    asm = load_builtin()
-    viewer = Viewer(
-        session.cell.model,
-        hooks=hooks_from_assembly(asm),
-        translucent=(asm.target,),
-        port=free_port,
-        rate_hz=10.0,
-    )
-    bridge = SessionViewer(session, viewer, pausable=True)
-    bridge.attach()
+    session, viewer, bridge = builtin_session_viewer(free_port, pausable=True)
     # Until the pause, the session goes no faster than `pace` x real time, so that a click
     # on a loaded machine lands mid-run (the demo itself runs flat out).
     pace = {"x": 0.2}

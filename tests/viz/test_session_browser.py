@@ -13,7 +13,13 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from tests.viz.browser import BROWSER_MARKS, CHROMIUM, CHROMIUM_FLAGS, artifacts
+from tests.viz.browser import (
+    BROWSER_MARKS,
+    CHROMIUM,
+    CHROMIUM_FLAGS,
+    artifacts,
+    builtin_session_viewer,
+)
 from unsnap.teleop.phases import Failure, Phase
 
 pytestmark = BROWSER_MARKS
@@ -74,25 +80,9 @@ def test_a_running_session_in_the_browser_advances_and_its_estop_stops_it(
     free_port: int, tmp_path: Path
 ) -> None:
     sync_api = pytest.importorskip("playwright.sync_api")
-    from unsnap.assembly.builtin import load_builtin
-    from unsnap.teleop.build import build_session
-    from unsnap.viz.session_viewer import SessionViewer
-    from unsnap.viz.sources import hooks_from_assembly
-    from unsnap.viz.viewer import Viewer
-
     t_start = time.perf_counter()
     out = artifacts(tmp_path)
-    session = build_session(seed=1)
-    asm = load_builtin()
-    viewer = Viewer(
-        session.cell.model,
-        hooks=hooks_from_assembly(asm),
-        translucent=(asm.target,),
-        port=free_port,
-        rate_hz=10.0,  # a light load on a small machine; the HUD needs no more
-    )
-    bridge = SessionViewer(session, viewer)
-    bridge.attach()
+    session, viewer, bridge = builtin_session_viewer(free_port)
     first = bridge.frame()  # the scene before the first tick
     viewer.submit(first)
     assert viewer.wait_drawn(first, timeout=20.0)
