@@ -7,7 +7,6 @@ device disconnected. What it refuses, and that it refuses before connecting anyt
 
 from __future__ import annotations
 
-import importlib.util
 import json
 import sys
 import time
@@ -19,7 +18,6 @@ from typer.testing import CliRunner
 
 from tests.teleop.fake_pyfri import write_pyfri
 from unsnap.robots.cell_config import EXAMPLE_CELL_YAML
-from unsnap.robots.kuka.bindings import PYFRI_MODULES
 from unsnap.robots.robotiq.sim_device import SimulatedHandE
 from unsnap.robots.robotiq.sim_model import HandESimModel
 
@@ -56,8 +54,8 @@ def _cell(tmp_path: Path, hande_ports: dict[str, int]) -> Path:
 @pytest.mark.slow  # two processes, the affordances, the FRI processes' start
 def test_the_controller_drives_the_hardware_cell_for_a_remote_operator(tmp_path, monkeypatch):
     pytest.importorskip("zenoh", reason="eclipse-zenoh (extra `zenoh`) not installed")
-    if any(importlib.util.find_spec(m) for m in PYFRI_MODULES):
-        pytest.skip("pyFRI is installed here: the stand-in would shadow it")
+    # The stand-in goes first on the child processes' path, before site-packages: it is
+    # the one they import even where the real pyFRI is installed.
     site = write_pyfri(tmp_path / "site", COMMANDING_SCRIPT)
     monkeypatch.setenv("PYTHONPATH", f"{site}:{':'.join(sys.path)}")
     sims = {
