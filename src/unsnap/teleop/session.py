@@ -42,6 +42,7 @@ from unsnap.teleop.recorder import EpisodeRecorder
 from unsnap.teleop.result import SessionResult
 from unsnap.teleop.session_config import SessionConfig
 from unsnap.teleop.tick import ArmTick, GroundTruth, Selection, Tick
+from unsnap.teleop.tick_recorder import TickRecorder
 from unsnap.teleop.view import Arrow, Candidate, HandCommand, OperatorView
 
 T_FLANGE_TCP = HANDE.T_flange_tcp()
@@ -214,6 +215,7 @@ class Session:
         self._settled_tare_pending: set[str] = set()
         if recorder is not None:  # so a killed run's chunks say which arms, phases, rates
             recorder.add_start_meta(self.record_meta())
+            self.subscribe(TickRecorder(recorder))  # the first subscriber: it samples Ticks
         self.last_tick = self._start_tick(states0)
 
     def _start_tick(self, states: dict[str, ArmState]) -> Tick:
@@ -239,6 +241,9 @@ class Session:
                 math.nan,
                 None,
                 ctrl.admittance.gains,
+                st.dq,
+                g.target_width,
+                ctrl.tuner.output() if ctrl.tuner is not None else None,
             )
         measured = self.backend.tracks_parts
         poses = dict(self._known)
@@ -253,7 +258,7 @@ class Session:
             None,
             None,
             self._release_force,
-            truth=GroundTruth(poses) if measured else None,
+            truth=GroundTruth(self._true_poses()) if measured else None,
         )
 
     # ------------------------------------------------------------------ helpers
@@ -392,6 +397,10 @@ class Session:
         return tuple(
             Arrow(R @ a.start + p, R @ a.direction, a.length) for a in self.affordances[part].arrows
         )
+
+    def _true_poses(self) -> dict[str, F64]:
+        """part -> (4, 4) the simulator's pose of every part now (the Tick's ground truth)."""
+        return {p: self.backend.part_pose(a.body) for p, a in self.affordances.items()}
 
     def _part_for(self, arm: str) -> str:
         c = self.config
@@ -703,6 +712,7 @@ class Session:
         view: OperatorView,
         hand: HandCommand,
         target: F64 | None,
+        true_poses: dict[str, F64] | None,
     ) -> Tick:
         """This tick's record, from what the tick already read and computed."""
         grip = self.monitors.grippers
@@ -711,6 +721,10 @@ class Session:
         for name in self.arm_names:
             cmd = commands[name]
             g = grip.get(name)
+            ctrl = self.controllers[name]
+            tuning = cmd.tuning
+            if tuning is None and ctrl.tuner is not None:
+                tuning = ctrl.tuner.output()  # the tuner's gains, also before it runs
             arms[name] = ArmTick(
                 name,
                 states[name].q,
@@ -721,7 +735,10 @@ class Session:
                 wrenches[name],
                 force[name],
                 cmd,
-                self.controllers[name].admittance.gains,
+                ctrl.admittance.gains,
+                states[name].dq,
+                g.target_width if g is not None else math.nan,
+                tuning,
             )
         sel = self._selector
         in_reach = None
@@ -736,7 +753,7 @@ class Session:
             self._selection = Selection(in_reach, chosen)
         poses = dict(self._known)
         measured = self.backend.tracks_parts
-        truth = GroundTruth(poses, self._last_hooks) if measured else None
+        truth = GroundTruth(true_poses, self._last_hooks) if true_poses is not None else None
         n = self._published_transitions
         return Tick(
             now,
@@ -769,6 +786,8 @@ class Session:
     def _tick(self) -> None:
         c = self.config
         now = self.t
+        # the simulator's part poses at the tick's start, with the arms (the ground truth)
+        true_poses = self._true_poses() if self.backend.tracks_parts else None
         states: dict[str, ArmState] = {}
         wrenches: dict[str, F64] = {}
         for name in self.arm_names:
@@ -841,8 +860,6 @@ class Session:
             self.backend.arms[name].send_joint_command(cmd.q)
             commands[name] = cmd
         self._last_cmd = commands
-        if self.recorder is not None and self.recorder.due(now):
-            self._record(now, states, wrenches, commands, hand)
         self.backend.advance()
         self._monitor(commands)
         if self.backend.tracks_parts and (
@@ -857,44 +874,9 @@ class Session:
             # The session is over (done or failed): every arm stops where it is now, rather
             # than running out its last commanded motion.
             self._hold_all()
-        self._publish(self._make_tick(now, states, wrenches, commands, view, hand, T_active))
-
-    def _record(
-        self,
-        now: float,
-        states: dict[str, ArmState],
-        wrenches: dict[str, F64],
-        commands: dict[str, ArmCommand],
-        hand: HandCommand,
-    ) -> None:
-        assert self.recorder is not None
-        s: dict[str, Any] = {}
-        for name in self.arm_names:
-            st, cmd = states[name], commands[name]
-            g = self.backend.grippers[name].read_state()
-            s[f"obs/{name}/q"] = st.q
-            s[f"obs/{name}/dq"] = st.dq
-            s[f"obs/{name}/wrench_world"] = wrenches[name]
-            s[f"obs/{name}/gripper_width"] = g.width
-            s[f"obs/{name}/T_world_tcp"] = self._tcp(name)
-            s[f"action/{name}/q_cmd"] = cmd.q
-            s[f"action/{name}/T_world_cmd"] = cmd.T_world_cmd
-            s[f"action/{name}/gripper_target"] = g.target_width
-            if self.controllers[name].tuner is not None:
-                tu = cmd.tuning or self.controllers[name].tuner.output()  # type: ignore[union-attr]
-                s[f"action/{name}/admittance_gains"] = tu.gains.as_array()
-                s[f"action/{name}/admittance_frame"] = tu.frame
-                s[f"action/{name}/force_budget"] = tu.budget
-        s["obs/hand/T_world_target"] = (
-            hand.T_world_target if hand.valid else np.full((4, 4), np.nan)
+        self._publish(
+            self._make_tick(now, states, wrenches, commands, view, hand, T_active, true_poses)
         )
-        s["obs/hand/grip_closed"] = float(hand.grip_closed)
-        s["obs/phase"] = float(list(Phase).index(self.phase))
-        if self.backend.tracks_parts:
-            for part, a in self.affordances.items():
-                T = self.backend.part_pose(a.body)
-                s[f"truth/{part}/pose"] = np.concatenate([T[:3, 3], matrix_to_quat(T[:3, :3])])
-        self.recorder.record(now, s)
 
     # ------------------------------------------------------------------ running
 

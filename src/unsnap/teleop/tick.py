@@ -13,10 +13,12 @@ and built about 4x faster than frozen dataclasses: a session builds one every 2 
 
 from __future__ import annotations
 
+import math
 from collections.abc import Mapping
 from typing import NamedTuple
 
 from unsnap.control.arm_controller import ArmCommand
+from unsnap.control.impedance_tuner import TunerOutput
 from unsnap.control.modes import ArmMode
 from unsnap.geometry.se3 import F64
 from unsnap.teleop.monitors import HookTruth, Verdict
@@ -27,16 +29,19 @@ from unsnap.teleop.view import HandCommand, OperatorView
 class ArmTick(NamedTuple):
     """One arm in one tick.
 
-    q: (7,) measured joint positions [rad] at the tick's start; T_world_tcp: (4, 4) the TCP
-    from the session's kinematics of q; mode: the controller's mode this tick;
-    gripper_width [m] and gripper_force [N] (the grip force setting), as read after the
-    step; wrench_world: (6,) external wrench at the mount [N, N m], gripper load
+    q, dq: (7,) measured joint positions [rad] and velocities [rad/s] at the tick's start
+    (dq None in a Tick received over the link); T_world_tcp: (4, 4) the TCP from the
+    session's kinematics of q; mode: the controller's mode this tick; gripper_width [m],
+    gripper_target [m] (the opening it moves toward) and gripper_force [N] (the grip force
+    setting), as read after the step (nan where unread); wrench_world: (6,) external wrench at the mount [N, N m], gripper load
     compensated, world frame; mount_force: |F| at the mount as the monitors took it [N]
     (nan before they ran); command: the controller's output (joint command `q`, TCP
     command `T_world_cmd`, status flags), None in the record before the first tick; gains:
     the admittance's (M, D, K), (6,) each, in use [kg | kg m^2, N s/m | N m s/rad, N/m |
-    N m/rad]. A Tick received over the link (transport/tick_feed.py) has neither command
-    nor gains (None): they stay with the controller.
+    N m/rad]; tuning: the impedance tuner's output in use (gains, task frame, force budget)
+    where the arm's controller has a tuner, else None. A Tick received over the link
+    (transport/tick_feed.py) has no command, gains, tuning or dq (None): they stay with the
+    controller.
     """
 
     name: str
@@ -49,6 +54,9 @@ class ArmTick(NamedTuple):
     mount_force: float
     command: ArmCommand | None
     gains: tuple[F64, F64, F64] | None
+    dq: F64 | None = None
+    gripper_target: float = math.nan
+    tuning: TunerOutput | None = None
 
 
 class Selection(NamedTuple):
@@ -61,8 +69,9 @@ class Selection(NamedTuple):
 
 
 class GroundTruth(NamedTuple):
-    """What only the simulator knows, for metrics: the parts' true poses (part -> (4, 4))
-    and the snap-fit hooks' states and forces (None where no hook law runs)."""
+    """What only the simulator knows, for metrics and the recorder: the parts' true poses
+    (part -> (4, 4), read at the tick's start, when the arms were read) and the snap-fit
+    hooks' states and forces as last read (None where no hook law runs)."""
 
     part_poses: Mapping[str, F64]
     hooks: HookTruth | None = None

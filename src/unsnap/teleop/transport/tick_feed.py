@@ -121,7 +121,7 @@ def _arm_in(name: str, a: Any) -> ArmTick:
         array_in(get(a, "wrench_world", schema=_TK), shape=(6,), field=f"{f}.wrench", schema=_TK),
         nan if mount is None else mount,
         None,
-        None,  # the gains stay with the controller
+        None,  # the command, gains, dq and tuning stay with the controller
     )
 
 
