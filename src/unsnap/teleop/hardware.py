@@ -38,7 +38,7 @@ from unsnap.robots.kuka.iiwa_fri import IiwaFRI
 from unsnap.robots.kuka.session import SessionState
 from unsnap.robots.robotiq.hande import HandE
 from unsnap.teleop.backend import HardwareBackend
-from unsnap.teleop.build import _affordances
+from unsnap.teleop.build import EPISODE_UNITS, _affordances
 from unsnap.teleop.fit import check_fit, for_assembly
 from unsnap.teleop.recorder import EpisodeRecorder
 from unsnap.teleop.session import OperatorSource, Session
@@ -217,6 +217,25 @@ def _wait_commanding(arm: IiwaFRI) -> None:
                 "the robot's Sunrise application"
             )
         time.sleep(0.002)
+
+
+def hardware_recorder(
+    config: SessionConfig, *, seed: int | None = None, assembly: Assembly | None = None
+) -> EpisodeRecorder:
+    """The episode recorder of a hardware session (saved by the caller): the simulated
+    session's series at `config.record_period`, without ground truth (nothing tracks the
+    parts) and without camera frames."""
+    asm = assembly or load_builtin()
+    return EpisodeRecorder(
+        period=config.record_period,
+        units=dict(EPISODE_UNITS),
+        start_meta={
+            "method": config.method,
+            "seed": seed,
+            "assembly": asm.name,
+            "cell": "hardware",
+        },
+    )
 
 
 def build_hardware_session(

@@ -351,6 +351,14 @@ class Session:
         if fn in self._subscribers:
             self._subscribers.remove(fn)
 
+    def start_clock(self) -> None:
+        """Session time starts now (before the first tick: on hardware, whose clock is the
+        wall clock, once the operator is there)."""
+        if self.log.transitions or self._last_cmd:
+            raise ConfigError("the session has already ticked", field="start_clock")
+        self.t0 = self.backend.t
+        self.last_tick = self.last_tick._replace(t=self.t) if self.last_tick else None
+
     def estop(self) -> None:
         """Operator e-stop: every arm holds, the session ends as failed (reason ESTOP)."""
         self._estop = True

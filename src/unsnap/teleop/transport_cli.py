@@ -344,8 +344,8 @@ def controller(
     whenever the hand stream is stale or lost and follows again when it returns; each loss,
     resume and phase is printed when it happens, and a stream gone for --lost-timeout ends
     the session as operator_lost. On hardware nothing tracks the parts (their poses are
-    nominal), there is no --record yet, and no robot-state topic (the Tick feed carries the
-    joints).
+    nominal: --record writes no ground truth) and there is no robot-state topic (the Tick
+    feed carries the joints).
 
     With no endpoint given it listens on tcp/0.0.0.0:7447. Only a station that presents the
     operator's credentials may command (--credentials); without them the controller starts
@@ -377,7 +377,7 @@ def controller(
             check_output_file(json_out, field="--json")
         _check_authenticated(link, insecure)
         asm = load_assembly_or_builtin(assembly)
-        hw = _controller_hardware(robot, gripper, cell, record)
+        hw = _controller_hardware(robot, gripper, cell)
     except UnsnapError as e:  # a bad option, cell file or a missing pyFRI: nothing connected
         raise _fail(err, e, EXIT_USAGE) from None
     try:
@@ -390,7 +390,8 @@ def controller(
             namespace=link.namespace,
             freshness=fresh,
             view_rate=view_rate,
-            wait_first=wait_operator,
+            # on hardware the wait comes before the session's clock starts (below)
+            wait_first=wait_operator if hw is None else None,
             pace=pace,
         )
         if hw is None:
@@ -400,13 +401,20 @@ def controller(
             remote.feed.state_period = 1.0 / state_rate
             remote.feed.attach(session.cell)
         else:
-            from unsnap.teleop.hardware import build_hardware_session
+            from unsnap.teleop.hardware import build_hardware_session, hardware_recorder
             from unsnap.teleop.session_config import SessionConfig
 
+            cfg = SessionConfig(timeout=timeout)
+            recorder = None if record is None else hardware_recorder(cfg, seed=seed, assembly=asm)
             # connects every device or none and waits for the FRI sessions to command
             session = build_hardware_session(
-                hw, SessionConfig(timeout=timeout), remote, seed=seed, assembly=asm
+                hw, cfg, remote, seed=seed, assembly=asm, recorder=recorder
             )
+            # The hardware's session time is the wall clock's: it starts with the operator
+            # (the simulator's stands still while the first tick waits).
+            err.print(f"controller (seed {seed}) {link.describe()}; waiting for the operator")
+            remote.await_operator(session.view(), wait_operator)
+            session.start_clock()
         ticks = session.subscribe(
             TickFeed(
                 bus,
@@ -419,7 +427,8 @@ def controller(
         )
         session.subscribe(_LinkWatch(session, remote, lost_timeout, err))
         session.subscribe(EStopListener(bus, link.namespace, session))
-        err.print(f"controller (seed {seed}) {link.describe()}; waiting for the operator")
+        if hw is None:
+            err.print(f"controller (seed {seed}) {link.describe()}; waiting for the operator")
         result = session.run()
         _announce_end(remote, session, ticks)
     except KeyboardInterrupt:
@@ -449,7 +458,7 @@ def controller(
         raise typer.Exit(code=EXIT_FAILED)
 
 
-def _controller_hardware(robot: str, gripper: str, cell: Path | None, record: Path | None) -> Any:
+def _controller_hardware(robot: str, gripper: str, cell: Path | None) -> Any:
     """The devices of `--cell` for `--robot iiwa --gripper hande` (built, not connected), or
     None for the simulated cell; UnsnapError names the option that is wrong."""
     if (robot, gripper) == ("sim", "sim"):
@@ -460,11 +469,6 @@ def _controller_hardware(robot: str, gripper: str, cell: Path | None, record: Pa
                 field="--cell",
             )
         return None
-    if record is not None:
-        raise ConfigError(
-            "--record records the simulated cell only, for now: leave it out on hardware",
-            field="--record",
-        )
     from unsnap.teleop.teleop_cli import hardware_cell
 
     return hardware_cell(robot, gripper, cell)

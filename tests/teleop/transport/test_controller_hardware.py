@@ -3,7 +3,7 @@
 and simulated Hand-Es over Modbus TCP, driven by `unsnap operator` in another process over
 zenoh on loopback: the remote hand moves the fixation arm to a grasp (the controller prints
 the phase), the Ticks go out to a viewer, and the session ends by its timeout with every
-device disconnected. What it refuses, and that it refuses before connecting anything."""
+device disconnected; --record saves the episode from the session's Ticks. What it refuses, and that it refuses before connecting anything."""
 
 from __future__ import annotations
 
@@ -12,6 +12,7 @@ import sys
 import time
 from pathlib import Path
 
+import numpy as np
 import pytest
 import yaml
 from typer.testing import CliRunner
@@ -20,6 +21,7 @@ from tests.teleop.fake_pyfri import write_pyfri
 from unsnap.robots.cell_config import EXAMPLE_CELL_YAML
 from unsnap.robots.robotiq.sim_device import SimulatedHandE
 from unsnap.robots.robotiq.sim_model import HandESimModel
+from unsnap.teleop.recorder import load_episode
 
 from .ports import free_port
 from .procs import start, stop, wait_line
@@ -71,6 +73,7 @@ def test_the_controller_drives_the_hardware_cell_for_a_remote_operator(tmp_path,
             "controller",
             *("--listen", ep, "--namespace", NS, *HW, "--cell", str(cell)),
             *("--timeout", "8", "--wait-operator", "300", "--json", str(report_path)),
+            *("--record", str(tmp_path / "ep")),
             log=clog,
         )
         op = start(
@@ -106,6 +109,16 @@ def test_the_controller_drives_the_hardware_cell_for_a_remote_operator(tmp_path,
     assert link["tick_feed"]["messages"] > 50
     assert all(n > 0 for n in requests.values())  # both grippers were driven over Modbus
     assert "hardware fault" not in text
+    # --record: the episode of the hardware session, from its Ticks (no ground truth)
+    episode = load_episode(report["episode"])
+    assert episode.meta["complete"] and episode.meta["failure"] == "timeout"
+    assert not any(k.startswith("truth/") for k in episode.series)
+    q = episode.series["obs/left/q"]
+    assert episode.n > 100 and q.shape == (episode.n, 7)
+    assert np.abs(q[-1] - q[0]).max() > 0.01  # the fixation arm moved toward its grasp
+    assert (np.diff(episode.series["t"]) > 0).all()  # one sample per tick (hardware time)
+    widths = episode.series["obs/left/gripper_width"]
+    assert np.isfinite(widths).all() and 0.0 <= widths.min() <= widths.max() <= 0.051
 
 
 @pytest.mark.parametrize(
@@ -113,7 +126,6 @@ def test_the_controller_drives_the_hardware_cell_for_a_remote_operator(tmp_path,
     [
         (["--cell", "{cell}"], "--cell is read with --robot iiwa"),
         (HW, "needs --cell FILE"),
-        (HW + ["--cell", "{cell}", "--record", "{tmp}/ep"], "--record records the simulated"),
         (["--robot", "iiwa", "--cell", "{cell}"], "simulated gripper needs"),
     ],
 )

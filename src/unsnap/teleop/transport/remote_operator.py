@@ -84,11 +84,7 @@ class RemoteOperator:
     def act(self, view: OperatorView) -> HandCommand:
         if self._wait_first is not None:
             timeout, self._wait_first = self._wait_first, None
-            if not self.wait_for_operator(view, timeout):
-                raise PeerUnreachableError(
-                    f"no operator sent hand commands on {self.commands.key} within "
-                    f"{timeout:g} s; start `unsnap operator` linked to this side"
-                )
+            self.await_operator(view, timeout)
         if self.pacer is not None:
             self.pacer.wait(view.t / self.pace)
         self.last_view = view
@@ -105,6 +101,14 @@ class RemoteOperator:
         sent = self.feed.views.sent_at(latest.envelope.reply_to)
         if sent is not None:
             self.round_trips.append(latest.arrived - sent)
+
+    def await_operator(self, view: OperatorView, timeout: float) -> None:
+        """`wait_for_operator`, raising `PeerUnreachableError` when no operator came."""
+        if not self.wait_for_operator(view, timeout):
+            raise PeerUnreachableError(
+                f"no operator sent hand commands on {self.commands.key} within "
+                f"{timeout:g} s; start `unsnap operator` linked to this side"
+            )
 
     def wait_for_operator(self, view: OperatorView, timeout: float) -> bool:
         """Publish `view` until a fresh command arrives or `timeout` [s] passes; True if one
