@@ -40,9 +40,12 @@ held laterally, F = W' / cos phi, best straight (phi* = 0).
 from __future__ import annotations
 
 import math
+from collections.abc import Callable
 from dataclasses import dataclass
 from functools import cached_property
-from typing import TYPE_CHECKING, NamedTuple
+from typing import TYPE_CHECKING, Any, NamedTuple, TypeVar, cast
+
+import numba
 
 from unsnap.assembly.materials import DEFAULT_LOSS_FACTOR
 
@@ -50,6 +53,23 @@ if TYPE_CHECKING:
     from unsnap.assembly.model import SnapFitMate
 
 HALF_PI = 0.5 * math.pi
+
+_Fn = TypeVar("_Fn", bound=Callable[..., Any])
+
+
+def compiled(fn: _Fn) -> _Fn:
+    """`fn` compiled by numba (nopython), its machine code kept on disk beside the source
+    (`__pycache__`) or in numba's user cache; where neither can be written (a read-only
+    install with no writable home), compiled per process instead.
+
+    Compiled code is plain IEEE double arithmetic (no fast-math, no fused multiply-add), so
+    it gives the interpreter's results to the bit; numba compiles on a function's first call
+    with new argument types, which is why callers in a real-time loop call theirs once when
+    they are built."""
+    try:
+        return cast(_Fn, numba.njit(cache=True)(fn))
+    except RuntimeError:  # "cannot cache function ...: no locator available"
+        return cast(_Fn, numba.njit(fn))
 
 
 # ----------------------------------------------------------------- closed forms
@@ -79,6 +99,9 @@ def tip_compliance(
 def root_strain(thickness: float, beam_deflection: float, length: float) -> float:
     """Outer-fibre strain at the root, 1.5 h y_beam / L^2 [-]."""
     return 1.5 * thickness * beam_deflection / length**2
+
+
+_root_strain = compiled(root_strain)  # for the compiled contact law
 
 
 def friction_angle(mu: float) -> float:
@@ -295,6 +318,23 @@ class SnapFitMechanics:
             / (self.compliance * self.k_a)
         )
 
+    @cached_property
+    def law_numbers(self) -> LawNumbers:
+        """What the contact law (`mate_force_local`) reads of this hook, as plain numbers."""
+        return LawNumbers(
+            self.compliance,
+            self.sin_return,
+            self.cos_return,
+            self.mu,
+            self.undercut,
+            self.self_locking,
+            self.axial_travel_factor,
+            self.k_a,
+            self.thickness,
+            self.length,
+            self.magnification,
+        )
+
 
 # ----------------------------------------------------------------- contact law
 
@@ -328,6 +368,25 @@ class LocalMateForce(NamedTuple):
         return self.tangential + self.friction / friction_stiffness
 
 
+class LawNumbers(NamedTuple):
+    """The numbers of one hook that the contact law reads (`SnapFitMechanics.law_numbers`),
+    in the order `mate_force_core` takes them: C [m/N], sin and cos of alpha' [-], mu [-],
+    the undercut y [m], self-locking, the axial travel factor [-], k_a [N/m], h and L [m]
+    and the deflection magnification Q [-]."""
+
+    compliance: float
+    sin_return: float
+    cos_return: float
+    mu: float
+    undercut: float
+    self_locking: bool
+    axial_travel_factor: float
+    k_a: float
+    thickness: float
+    length: float
+    magnification: float
+
+
 def mate_force_local(
     mech: SnapFitMechanics,
     u_s: float,
@@ -358,38 +417,76 @@ def mate_force_local(
         the lip that way [m]; beyond it a stiff side stop acts.
 
     Beyond the undercut (`released`) the caller should stop applying the law.
-    """
-    C = mech.compliance
-    sa, ca = mech.sin_return, mech.cos_return
-    mu = mech.mu
+    The law itself is `mate_force_core` (compiled; the simulation calls it per hook)."""
+    return LocalMateForce._make(
+        mate_force_core(
+            *mech.law_numbers,
+            float(u_s),
+            float(u_d),
+            bool(guided),
+            float(stiffness),
+            friction_anchor is not None,
+            0.0 if friction_anchor is None else float(friction_anchor),
+            float(friction_stiffness),
+            float(u_w),
+            float(side_play),
+        )
+    )
+
+
+@compiled
+def mate_force_core(
+    C: float,
+    sa: float,
+    ca: float,
+    mu: float,
+    undercut: float,
+    self_locking: bool,
+    axial_travel_factor: float,
+    k_a: float,
+    thickness: float,
+    length: float,
+    magnification: float,
+    u_s: float,
+    u_d: float,
+    guided: bool,
+    stiffness: float,
+    anchored: bool,
+    friction_anchor: float,
+    friction_stiffness: float,
+    u_w: float,
+    side_play: float,
+) -> tuple[float, float, float, float, bool, float, float, float, float]:
+    """`mate_force_local` on plain numbers: the hook's `LawNumbers`, then the arguments of
+    `mate_force_local` (anchored: a friction anchor is given). Returns the fields of
+    `LocalMateForce` in order."""
     f_s = -stiffness * u_s if u_s < 0.0 else 0.0
     over = abs(u_w) - side_play
     f_w = -math.copysign(stiffness * over, u_w) if over > 0.0 else 0.0
     if guided:
         f_d = -stiffness * u_d
-        u_tip = max(u_s, 0.0) * mech.axial_travel_factor
+        u_tip = max(u_s, 0.0) * axial_travel_factor
         tangential = u_tip / ca
-        if mech.self_locking:
+        if self_locking:
             # the face cannot be climbed by pulling: the tip sticks, a stiff stop in s
             f_s += -stiffness * u_tip
-            return LocalMateForce(f_s, f_d, 0.0, 0.0, False, 0.0, 0.0, tangential, f_w)
+            return (f_s, f_d, 0.0, 0.0, False, 0.0, 0.0, tangential, f_w)
         lift = u_tip * sa / ca
-        delta = min(lift, mech.undercut)
-        released = lift >= mech.undercut
+        delta = min(lift, undercut)
+        released = lift >= undercut
         Q = delta / C  # lateral load the beam puts on the tip
         up = mu * Q / (ca - mu * sa)  # Coulomb bound, sliding outward
         down = mu * Q / (ca + mu * sa)  # sliding inward
         f = (
-            -up
-            if friction_anchor is None
-            else min(max(-friction_stiffness * (tangential - friction_anchor), -up), down)
+            min(max(-friction_stiffness * (tangential - friction_anchor), -up), down)
+            if anchored
+            else -up
         )
         N = (Q - f * sa) / ca
         f_s += -N * sa + f * ca
         f_d += N * ca + f * sa
-        return LocalMateForce(
-            f_s, f_d, delta, mech.strain_at(delta), released, N, f, tangential, f_w
-        )
+        strain = _root_strain(thickness, delta / magnification, length)
+        return (f_s, f_d, delta, strain, released, N, f, tangential, f_w)
 
     # free: the part's lateral motion deflects the hook
     if u_d >= 0.0:
@@ -398,7 +495,7 @@ def mate_force_local(
     else:
         f_d = -stiffness * u_d
         e = 0.0
-    released = u_d >= mech.undercut
+    released = u_d >= undercut
     tangential = u_s * ca + u_d * sa
     N = 0.0
     f = 0.0
@@ -407,14 +504,15 @@ def mate_force_local(
     # which keeps the force continuous at the face's foot
     pen = sa * u_s - ca * max(u_d, 0.0)
     if u_s > 0.0 and pen > 0.0 and not released:
-        k_face = 1.0 / (1.0 / stiffness + 1.0 / mech.k_a)
+        k_face = 1.0 / (1.0 / stiffness + 1.0 / k_a)
         N = k_face * pen
         bound = mu * N
         f = (
-            -bound
-            if friction_anchor is None
-            else min(max(-friction_stiffness * (tangential - friction_anchor), -bound), bound)
+            min(max(-friction_stiffness * (tangential - friction_anchor), -bound), bound)
+            if anchored
+            else -bound
         )
         f_s += -N * sa + f * ca
         f_d += N * ca + f * sa
-    return LocalMateForce(f_s, f_d, e, mech.strain_at(e), released, N, f, tangential, f_w)
+    strain = _root_strain(thickness, e / magnification, length)
+    return (f_s, f_d, e, strain, released, N, f, tangential, f_w)

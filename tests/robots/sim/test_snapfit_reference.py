@@ -1,7 +1,8 @@
-"""The float form of the snap-fit law (`SnapFitForces.apply`) against the numpy form it
-replaced (kept here, as of commit 564a654, as the reference): the same generalized forces,
-hook forces, states and events to 1e-9 on the states of a whole simulated session and on
-random states of bodies that are free, welded to the world or moved by joints."""
+"""The snap-fit law (`SnapFitForces.apply`) against the numpy form of commit 564a654 (kept
+here as the reference): the same generalized forces, hook forces, states and events to
+1e-9 on the states of a whole simulated session and on random states of bodies that are
+free, welded to the world or moved by joints. The session also checks the compiled law
+against the float form of commit f7cd24c (`snapfit_float_reference`, and `test_kernels`)."""
 
 from __future__ import annotations
 
@@ -16,6 +17,8 @@ from unsnap.affordance.snapfit import mate_force_local
 from unsnap.assembly import load_builtin
 from unsnap.geometry.se3 import make_transform
 from unsnap.robots.sim.snapfits import HookState, SnapFitForces
+
+from .snapfit_float_reference import FloatReference, assert_agrees
 
 TOL = 1e-9
 
@@ -124,9 +127,9 @@ class Reference:
 def _agree(law: SnapFitForces, ref: Reference) -> None:
     np.testing.assert_allclose(law._qfrc, ref.qfrc, rtol=0, atol=TOL)
     np.testing.assert_allclose(law.force_world_per_hook, ref.force_world, rtol=0, atol=TOL)
-    np.testing.assert_allclose(law._peak, ref.peak, rtol=0, atol=TOL)
-    assert law._state == ref.state
-    np.testing.assert_allclose(law._friction_anchor, ref.friction_anchor, rtol=0, atol=TOL)
+    np.testing.assert_allclose([r.peak_force for r in law.readings()], ref.peak, rtol=0, atol=TOL)
+    assert list(law.states.values()) == ref.state
+    np.testing.assert_allclose(law.friction_anchors, ref.friction_anchor, rtol=0, atol=TOL)
     got = [(e.mate, e.state, e.force, e.strain) for e in law.events]
     assert [g[:2] for g in got] == [r[:2] for r in ref.events]
     np.testing.assert_allclose([g[2:] for g in got], [r[2:] for r in ref.events], atol=TOL)
@@ -135,7 +138,8 @@ def _agree(law: SnapFitForces, ref: Reference) -> None:
 def test_a_whole_session_gives_the_reference_forces_at_every_step() -> None:
     """Every physics step of a proposed-method session to the cover's release: the law's
     contribution to qfrc_applied, each hook's force, peak, state, friction anchor and
-    events equal the numpy form's on a copy of the same state."""
+    events equal the numpy form's and the float form's, each on a copy of the same state
+    (the float form's to the bit: the same IEEE operations in the same order)."""
     from unsnap.teleop.build import build_session
     from unsnap.teleop.session_config import SessionConfig
 
@@ -145,14 +149,21 @@ def test_a_whole_session_gives_the_reference_forces_at_every_step() -> None:
     ref_data = mujoco.MjData(cell.model)
     mujoco.mj_copyData(ref_data, cell.model, cell.data)
     ref = Reference(law, ref_data)
-    worst = [0.0]
+    float_data = mujoco.MjData(cell.model)
+    mujoco.mj_copyData(float_data, cell.model, cell.data)
+    float_ref = FloatReference(law, float_data)
+    worst = [0.0, 0.0]
 
     def both(c: object) -> None:
         mujoco.mj_copyData(ref_data, cell.model, cell.data)
+        mujoco.mj_copyData(float_data, cell.model, cell.data)
         ref.apply()
+        float_ref.apply()
         law.apply()
         worst[0] = max(worst[0], float(np.abs(law._qfrc - ref.qfrc).max()))
+        worst[1] = max(worst[1], float(np.abs(law._qfrc - float_ref._qfrc).max()))
         _agree(law, ref)
+        assert_agrees(law, float_ref)
 
     cell._hooks[:] = [both if h is law else h for h in cell._hooks]
     while not s.phase.terminal and not law.all_released:
@@ -161,6 +172,7 @@ def test_a_whole_session_gives_the_reference_forces_at_every_step() -> None:
     assert [e.state for e in law.events] == [HookState.RELEASED] * len(law.mates)
     assert max(ref.peak) > 10.0  # the hooks carried load: the comparison is not of zeros
     assert worst[0] < TOL
+    assert worst[1] == 0.0
 
 
 MOVING_CATCH = """

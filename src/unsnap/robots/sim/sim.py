@@ -7,7 +7,6 @@ truth (body poses, exact mount wrenches) for metrics. `SimArm` and `SimGripper` 
 
 from __future__ import annotations
 
-import math
 from collections.abc import Callable
 
 import mujoco
@@ -30,6 +29,7 @@ from unsnap.robots.base import (
 )
 from unsnap.robots.sim.cell import CellConfig, build_model, disarm_exclusions
 from unsnap.robots.sim.hande import FINGER_KP
+from unsnap.robots.sim.kernels import advance_setpoints
 
 StepHook = Callable[["SimCell"], None]
 
@@ -252,42 +252,37 @@ class _SetpointBlock:
         n = 7 * len(arms)
         self.goal, self.sp, self.v = np.zeros(n), np.zeros(n), np.zeros(n)
         self.vgoal = np.zeros(n)
-        self.vmax = np.concatenate([a._vmax for a in arms])
-        self.ff = np.concatenate([a._ff for a in arms])
-        self._vmax, self._ff = self.vmax.tolist(), self.ff.tolist()
-        self.act = np.concatenate([a._act for a in arms])
+        self.vmax = np.concatenate([a._vmax for a in arms]).astype(np.float64)
+        self.ff = np.concatenate([a._ff for a in arms]).astype(np.float64)
+        self.act = np.concatenate([a._act for a in arms]).astype(np.int64)
         self.data = data
+        self._ctrl = data.ctrl  # a view of MjData's memory, for its life (see __setstate__)
         self.moving = False
         for i, a in enumerate(arms):
             a._block, a._sl = self, slice(7 * i, 7 * i + 7)
+        # numba compiles (or loads from its disk cache) the step now, not in the first one
+        advance_setpoints(
+            self.goal.copy(), self.sp.copy(), self.v.copy(), self.vgoal.copy(), self.vmax,
+            self.ff, self.act, self._ctrl.copy(), 1e-3, JOINT_ACCEL,
+        )  # fmt: skip
+
+    def __getstate__(self) -> dict[str, object]:
+        state = self.__dict__.copy()
+        del state["_ctrl"]  # a copy of it would not be the copied MjData's memory
+        return state
+
+    def __setstate__(self, state: dict[str, object]) -> None:
+        self.__dict__.update(state)
+        self._ctrl = self.data.ctrl
 
     def advance(self, dt: float) -> None:
         if not self.moving:
             return
-        # on python floats: 14 joints, and numpy's per-call cost would exceed the arithmetic
-        a2, dv_max = 2.0 * JOINT_ACCEL, JOINT_ACCEL * dt
-        sp, v = self.sp.tolist(), self.v.tolist()
-        ctrl = [0.0] * len(sp)
-        moving = False
-        for j, (g, s, vj, vg, vm, ff) in enumerate(
-            zip(self.goal.tolist(), sp, v, self.vgoal.tolist(), self._vmax, self._ff, strict=True)
-        ):
-            e = g - s
-            ae = abs(e)
-            brake = min(math.sqrt(a2 * ae), ae / dt)
-            v_des = min(max(vg + math.copysign(brake, e), -vm), vm)
-            vn = vj + min(max(v_des - vj, -dv_max), dv_max)
-            step = vn * dt
-            # Arrive (and stop) only at a goal that is itself at rest.
-            if abs(step) >= ae and vg == 0.0:
-                sp[j], v[j] = g, 0.0
-            else:
-                sp[j], v[j] = s + step, vn
-                moving = True
-            ctrl[j] = sp[j] + ff * v[j]
-        self.sp[:], self.v[:] = sp, v
-        self.data.ctrl[self.act] = ctrl
-        self.moving = moving
+        # compiled: it runs every physics step
+        self.moving = advance_setpoints(
+            self.goal, self.sp, self.v, self.vgoal, self.vmax, self.ff, self.act, self._ctrl,
+            dt, JOINT_ACCEL,
+        )  # fmt: skip
 
 
 class SimGripper(_SimConnection, Gripper):

@@ -34,11 +34,12 @@ import numpy as np
 from numpy.typing import NDArray
 
 from unsnap.affordance.directions import Resolved, resolve_lateral_modes
-from unsnap.affordance.snapfit import SnapFitMechanics, mate_force_local
+from unsnap.affordance.snapfit import SnapFitMechanics
 from unsnap.assembly.hook_geometry import WINDOW_SIDE_PLAY
 from unsnap.assembly.model import Assembly, SnapFitMate
 from unsnap.errors import ConfigError
 from unsnap.geometry.se3 import quat_to_matrix, transform_inverse
+from unsnap.robots.sim import kernels as kern
 
 F64 = NDArray[np.float64]
 
@@ -293,11 +294,51 @@ class SnapFitForces:
         ]
         self.side_play = float(side_play)
         # bodies that are neither free nor static read data.xpos, which mj_step leaves one
-        # step stale: refresh the kinematics for them
+        # step stale: refresh the kinematics for them (their state is read here, not in the
+        # compiled step)
         self._refresh = not all(b.free or b.static for b in (self.hook, self.catch))
         self._qfrc = np.zeros(model.nv)
         self.events: list[HookEvent] = []
+        # The compiled step's arrays (layouts in `kernels`): per hook constants (the
+        # frames are set by reset) and state, how each body is read, and the step's output.
+        self._law = np.zeros((n, kern.LAW_COLS))
+        for i, (mech, g, c) in enumerate(zip(self.mechs, self.guided, self._c_soft, strict=True)):
+            self._law[i, : kern.LAW_TIP] = kern.law_row(mech, guided=g, c_soft=c)
+        self._law[:, kern.LAW_TIP : kern.LAW_TIP + 3] = self._tip_body
+        self._hs = np.zeros((n, kern.HOOK_COLS))
+        self._bodies = np.array(
+            [
+                [
+                    kern.BODY_FREE if b.free else kern.BODY_STATIC if b.static else kern.BODY_GIVEN,
+                    b.id,
+                    b.qadr if b.free else -1,
+                    b.dadr if b.free else -1,
+                ]
+                for b in (self.hook, self.catch)
+            ],
+            dtype=np.int64,
+        )
+        self._consts = np.array([self.stiffness, self.friction_stiffness, self._c_stiff, side_play])
+        self._given = np.zeros((2, 18))
+        self._out = np.zeros(kern.OUT_COLS)
+        self._views = self._data_views()
         self.reset()
+        self._compile()
+
+    def _data_views(self) -> tuple[F64, F64, F64, F64, F64]:
+        """MjData's arrays that the step reads and writes: views of memory it keeps for its
+        life, so taken once (and again for a copy: see __setstate__)."""
+        d = self.data
+        return (d.qpos, d.qvel, d.xmat, d.xpos, d.qfrc_applied)
+
+    def __getstate__(self) -> dict[str, object]:
+        state = self.__dict__.copy()
+        del state["_views"]  # a copy of them would not be the copied MjData's memory
+        return state
+
+    def __setstate__(self, state: dict[str, object]) -> None:
+        self.__dict__.update(state)
+        self._views = self._data_views()
 
     # ------------------------------------------------------------ construction helpers
 
@@ -362,25 +403,28 @@ class SnapFitForces:
         tips = self._tip_body @ Rh.T + ph
         anchor = (tips - pc) @ Rc  # (n, 3) in the catch body frame
         R_catch_mate = np.einsum("ij,njk->nik", Rc.T @ Rh, self._R_body_root)
-        # per hook, as python floats (indexing them is far cheaper than numpy's): the tip in
-        # the hook body frame, its assembled place in the catch body frame, and the mate
-        # frame's axes (s, d, s x d) in the catch body frame, row-major (catch <- mate)
-        self._hooks = [
-            (tuple(t), tuple(a), tuple(R.ravel().tolist()))
-            for t, a, R in zip(self._tip_body.tolist(), anchor.tolist(), R_catch_mate, strict=True)
-        ]
+        # per hook: the tip's assembled place in the catch body frame, and the mate frame's
+        # axes (s, d, s x d) in the catch body frame, row-major (catch <- mate)
         n = len(self.mates)
+        self._law[:, kern.LAW_ANCHOR : kern.LAW_ANCHOR + 3] = anchor
+        self._law[:, kern.LAW_R : kern.LAW_R + 9] = R_catch_mate.reshape(n, 9)
         self._state = [HookState.ENGAGED] * n
         self._engaged = n
-        self._friction_anchor = [0.0] * n
-        self._f_catch = [(0.0, 0.0, 0.0)] * n  # each hook's force, catch body frame [N]
-        self._R_world_catch = tuple(Rc.ravel().tolist())
-        self._u = [(0.0, 0.0, 0.0)] * n
-        self._deflection = [0.0] * n
-        self._strain = [0.0] * n
-        self._peak = [0.0] * n
+        self._hs[:] = 0.0  # engaged, no force, no displacement, friction anchors at 0
+        self._out[kern.OUT_RC : kern.OUT_RC + 9] = Rc.ravel()
         self.events = []
         self.remove()
+
+    def _compile(self) -> None:
+        """Have numba compile (or load from its disk cache) the step now, on copies of this
+        object's arrays: not in the first physics step, which would stall a real-time
+        loop."""
+        qpos, qvel, xmat, xpos, qfrc_applied = self._views
+        kern.snapfit_step(
+            self._law.copy(), self._hs.copy(), self._bodies.copy(), self._consts.copy(),
+            qpos.copy(), qvel.copy(), xmat.copy(), xpos.copy(), self._given.copy(),
+            qfrc_applied.copy(), self._qfrc.copy(), self._out.copy(),
+        )  # fmt: skip
 
     # ------------------------------------------------------------ stepping
 
@@ -396,138 +440,60 @@ class SnapFitForces:
     def apply(self) -> None:
         """Evaluate every engaged hook at the current state and apply the forces.
 
-        Every hook is evaluated in the catch body's frame, on python floats: with A = Rc^T Rh
-        and b = Rc^T (ph - pc), the tip is at t = A tip + b, its displacement in the mate
-        frame is u = Rm^T (t - anchor), its velocity relative to the catch is
-        Rc^T (vh - vc) + (Rc^T wh) x (t - b) - (Rc^T wc) x t, and the force goes back to
-        the world through Rm and Rc once for the sum (rotations keep cross products)."""
+        Compiled (`kernels.snapfit_step`); every hook is evaluated in the catch
+        body's frame: with A = Rc^T Rh and b = Rc^T (ph - pc), the tip is at t = A tip + b,
+        its displacement in the mate frame is u = Rm^T (t - anchor), its velocity relative
+        to the catch is Rc^T (vh - vc) + (Rc^T wh) x (t - b) - (Rc^T wc) x t, and the force
+        goes back to the world through Rm and Rc once for the sum (rotations keep cross
+        products)."""
         if not self._engaged:
             if self._qfrc.any():
                 self.remove()
-                self._f_catch = [(0.0, 0.0, 0.0)] * len(self.mates)
+                self._hs[:, kern.HOOK_F : kern.HOOK_F + 3] = 0.0
             return
         m, d = self.model, self.data
         if self._refresh:
             mujoco.mj_kinematics(m, d)
             mujoco.mj_comPos(m, d)
-        h00, h01, h02, h10, h11, h12, h20, h21, h22, phx, phy, phz, vhx, vhy, vhz, whx, why, whz = (
-            self.hook.state(m, d)
-        )
-        c00, c01, c02, c10, c11, c12, c20, c21, c22, pcx, pcy, pcz, vcx, vcy, vcz, wcx, wcy, wcz = (
-            self.catch.state(m, d)
-        )
-        # A = Rc^T Rh (catch <- hook body)
-        a00 = c00 * h00 + c10 * h10 + c20 * h20
-        a01 = c00 * h01 + c10 * h11 + c20 * h21
-        a02 = c00 * h02 + c10 * h12 + c20 * h22
-        a10 = c01 * h00 + c11 * h10 + c21 * h20
-        a11 = c01 * h01 + c11 * h11 + c21 * h21
-        a12 = c01 * h02 + c11 * h12 + c21 * h22
-        a20 = c02 * h00 + c12 * h10 + c22 * h20
-        a21 = c02 * h01 + c12 * h11 + c22 * h21
-        a22 = c02 * h02 + c12 * h12 + c22 * h22
-        Rc = (c00, c01, c02, c10, c11, c12, c20, c21, c22)
-        bx, by, bz = _mul_t(Rc, phx - pcx, phy - pcy, phz - pcz)
-        vx0, vy0, vz0 = _mul_t(Rc, vhx - vcx, vhy - vcy, vhz - vcz)
-        ohx, ohy, ohz = _mul_t(Rc, whx, why, whz)
-        ocx, ocy, ocz = _mul_t(Rc, wcx, wcy, wcz)
+            for row, b in enumerate((self.hook, self.catch)):
+                if not (b.free or b.static):
+                    self._given[row] = b.state(m, d)
+        qpos, qvel, xmat, xpos, qfrc_applied = self._views
+        let_go = kern.snapfit_step(
+            self._law, self._hs, self._bodies, self._consts, qpos, qvel, xmat, xpos,
+            self._given, qfrc_applied, self._qfrc, self._out,
+        )  # fmt: skip
+        if let_go < 0:
+            body = self.hook if let_go == -1 else self.catch
+            body.state(m, d)  # raises, naming the body and the quaternion's norm
+            raise ValueError(f"body {body.name!r} has no valid orientation")
+        if let_go:
+            self._note_events()
+        if self._refresh:
+            o = self._out.tolist()
+            Fw = (o[kern.OUT_F], o[kern.OUT_F + 1], o[kern.OUT_F + 2])
+            for b, R, p, T, sign in (
+                (self.hook, o[kern.OUT_RH : kern.OUT_RH + 9], o[kern.OUT_PH : kern.OUT_PH + 3], o[kern.OUT_TH : kern.OUT_TH + 3], 1.0),
+                (self.catch, o[kern.OUT_RC : kern.OUT_RC + 9], o[kern.OUT_PC : kern.OUT_PC + 3], o[kern.OUT_TC : kern.OUT_TC + 3], -1.0),
+            ):  # fmt: skip
+                if not (b.free or b.static):
+                    b.push_floats(
+                        m, d, tuple(R), (p[0], p[1], p[2]), Fw, (T[0], T[1], T[2]), self._qfrc, sign
+                    )
+            qfrc_applied += self._qfrc
 
-        k, kf, cs, play = self.stiffness, self.friction_stiffness, self._c_stiff, self.side_play
-        state, anchors, f_catch, us_, peak = (
-            self._state,
-            self._friction_anchor,
-            self._f_catch,
-            self._u,
-            self._peak,
-        )
-        Fx = Fy = Fz = 0.0  # the sum, and the torques about the hook and catch origins
-        thx = thy = thz = tcx = tcy = tcz = 0.0
-        for i, ((tbx, tby, tbz), (ax, ay, az), R) in enumerate(self._hooks):
-            tx = a00 * tbx + a01 * tby + a02 * tbz + bx
-            ty = a10 * tbx + a11 * tby + a12 * tbz + by
-            tz = a20 * tbx + a21 * tby + a22 * tbz + bz
-            m00, m01, m02, m10, m11, m12, m20, m21, m22 = R
-            ex, ey, ez = tx - ax, ty - ay, tz - az
-            us = m00 * ex + m10 * ey + m20 * ez
-            ud = m01 * ex + m11 * ey + m21 * ez
-            uw = m02 * ex + m12 * ey + m22 * ez
-            us_[i] = (us, ud, uw)
-            if state[i] is not HookState.ENGAGED:
+    def _note_events(self) -> None:
+        """The hooks whose state the compiled step changed: their HookState and event."""
+        t = float(self.data.time)
+        for i, (code, last, strain) in enumerate(
+            self._hs[:, [kern.HOOK_STATE, kern.HOOK_LAST, kern.HOOK_STRAIN]].tolist()
+        ):
+            if self._state[i] is not HookState.ENGAGED or code == kern.STATE_ENGAGED:
                 continue
-            rx, ry, rz = tx - bx, ty - by, tz - bz
-            ex = vx0 + (ohy * rz - ohz * ry) - (ocy * tz - ocz * ty)
-            ey = vy0 + (ohz * rx - ohx * rz) - (ocz * tx - ocx * tz)
-            ez = vz0 + (ohx * ry - ohy * rx) - (ocx * ty - ocy * tx)
-            vs = m00 * ex + m10 * ey + m20 * ez
-            vd = m01 * ex + m11 * ey + m21 * ez
-            vw = m02 * ex + m12 * ey + m22 * ez
-            mech, guided = self.mechs[i], self.guided[i]
-            lf = mate_force_local(
-                mech,
-                us,
-                ud,
-                guided=guided,
-                stiffness=k,
-                friction_anchor=anchors[i],
-                friction_stiffness=kf,
-                u_w=uw,
-                side_play=play,
-            )
-            self._deflection[i], self._strain[i] = lf.deflection, lf.strain
-            if lf.strain > mech.permissible_strain or lf.released:
-                new = (
-                    HookState.DAMAGED if lf.strain > mech.permissible_strain else HookState.RELEASED
-                )
-                state[i] = new
-                self._engaged -= 1
-                fx, fy, fz = f_catch[i]
-                last = math.sqrt(fx * fx + fy * fy + fz * fz)
-                self.events.append(
-                    HookEvent(float(d.time), self.mates[i].name, new, last, lf.strain)
-                )
-                f_catch[i] = (0.0, 0.0, 0.0)
-                continue
-            anchors[i] = lf.next_anchor(kf)
-            c_soft = self._c_soft[i]
-            fs = lf.f_s - c_soft * vs
-            fd = lf.f_d - c_soft * vd
-            fw = lf.f_w
-            if us < 0.0:
-                fs -= cs * vs
-            if guided or ud < 0.0:
-                fd -= cs * vd
-            if abs(uw) > play:
-                fw -= cs * vw
-            if lf.normal > 0.0 and not guided:
-                n_s, n_d = -mech.sin_return, mech.cos_return
-                vn = vs * n_s + vd * n_d
-                fs -= cs * vn * n_s
-                fd -= cs * vn * n_d
-            fx = m00 * fs + m01 * fd + m02 * fw
-            fy = m10 * fs + m11 * fd + m12 * fw
-            fz = m20 * fs + m21 * fd + m22 * fw
-            f_catch[i] = (fx, fy, fz)
-            f = math.sqrt(fx * fx + fy * fy + fz * fz)
-            if f > peak[i]:
-                peak[i] = f
-            Fx, Fy, Fz = Fx + fx, Fy + fy, Fz + fz
-            thx += ry * fz - rz * fy
-            thy += rz * fx - rx * fz
-            thz += rx * fy - ry * fx
-            tcx += ty * fz - tz * fy
-            tcy += tz * fx - tx * fz
-            tcz += tx * fy - ty * fx
-        self._R_world_catch = Rc
-        # to the world: F, the hook's torque (about its origin) and the catch's
-        Fw, Th, Tc = _mul(Rc, Fx, Fy, Fz), _mul(Rc, thx, thy, thz), _mul(Rc, tcx, tcy, tcz)
-        qfrc = self._qfrc
-        d.qfrc_applied[:] -= qfrc
-        qfrc[:] = 0.0
-        self.hook.push_floats(
-            m, d, (h00, h01, h02, h10, h11, h12, h20, h21, h22), (phx, phy, phz), Fw, Th, qfrc, 1.0
-        )
-        self.catch.push_floats(m, d, Rc, (pcx, pcy, pcz), Fw, Tc, qfrc, -1.0)
-        d.qfrc_applied[:] += qfrc
+            new = HookState.DAMAGED if code == kern.STATE_DAMAGED else HookState.RELEASED
+            self._state[i] = new
+            self._engaged -= 1
+            self.events.append(HookEvent(t, self.mates[i].name, new, last, strain))
 
     # ------------------------------------------------------------ ground truth
 
@@ -554,22 +520,31 @@ class SnapFitForces:
         """`total_force_world` as three python floats: the sum in the catch frame, rotated
         once (what the monitors read every control tick)."""
         x = y = z = 0.0
-        for fx, fy, fz in self._f_catch:
+        for fx, fy, fz in self._f_catch():
             x += fx
             y += fy
             z += fz
-        return _mul(self._R_world_catch, x, y, z)
+        return _mul(tuple(self._out[kern.OUT_RC : kern.OUT_RC + 9].tolist()), x, y, z)
+
+    def _f_catch(self) -> list[list[float]]:
+        """Each hook's force, catch body frame [N], as python floats."""
+        return self._hs[:, kern.HOOK_F : kern.HOOK_F + 3].tolist()
 
     @property
     def force_world_per_hook(self) -> F64:
         """(n, 3) force of the catch on each hook now [N] (zero once released)."""
-        R = np.array(self._R_world_catch).reshape(3, 3)
-        return np.asarray(np.array(self._f_catch) @ R.T)
+        R = self._out[kern.OUT_RC : kern.OUT_RC + 9].reshape(3, 3)
+        return np.asarray(np.array(self._f_catch()) @ R.T)
 
     @property
     def force_per_hook(self) -> list[float]:
         """Each hook's force magnitude now [N] (0 once released), in mate order."""
-        return [math.sqrt(x * x + y * y + z * z) for x, y, z in self._f_catch]
+        return [math.sqrt(x * x + y * y + z * z) for x, y, z in self._f_catch()]
+
+    @property
+    def friction_anchors(self) -> list[float]:
+        """Each hook's stick-slip friction anchor along its return face [m], in mate order."""
+        return self._hs[:, kern.HOOK_ANCHOR].tolist()
 
     @property
     def state_values(self) -> list[str]:
@@ -578,15 +553,16 @@ class SnapFitForces:
 
     def readings(self) -> list[HookReading]:
         forces = self.force_world_per_hook
+        hs = self._hs
         return [
             HookReading(
                 mate=m.name,
                 state=self._state[i],
                 force_world=forces[i].copy(),
-                displacement=np.array(self._u[i]),
-                deflection=float(self._deflection[i]),
-                strain=float(self._strain[i]),
-                peak_force=float(self._peak[i]),
+                displacement=hs[i, kern.HOOK_U : kern.HOOK_U + 3].copy(),
+                deflection=float(hs[i, kern.HOOK_DEFLECTION]),
+                strain=float(hs[i, kern.HOOK_STRAIN]),
+                peak_force=float(hs[i, kern.HOOK_PEAK]),
             )
             for i, m in enumerate(self.mates)
         ]
