@@ -13,7 +13,12 @@ import math
 import numpy as np
 from numpy.typing import NDArray
 
-from unsnap.affordance.snapfit import SnapFitMechanics, compiled, mate_force_core
+from unsnap.affordance.snapfit import (
+    SnapFitMechanics,
+    compiled,
+    compiled_calling,
+    mate_force_core,
+)
 
 F64 = NDArray[np.float64]
 I64 = NDArray[np.int64]
@@ -104,7 +109,7 @@ def _body_state(body: I64, qpos: F64, qvel: F64, xmat: F64, xpos: F64, given: F6
     return True
 
 
-@compiled
+@compiled_calling(mate_force_core)
 def snapfit_step(
     law: F64,
     hooks: F64,
