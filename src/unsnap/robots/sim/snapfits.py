@@ -470,17 +470,23 @@ class SnapFitForces:
         if let_go:
             self._note_events()
         if self._refresh:
-            o = self._out.tolist()
-            Fw = (o[kern.OUT_F], o[kern.OUT_F + 1], o[kern.OUT_F + 2])
-            for b, R, p, T, sign in (
-                (self.hook, o[kern.OUT_RH : kern.OUT_RH + 9], o[kern.OUT_PH : kern.OUT_PH + 3], o[kern.OUT_TH : kern.OUT_TH + 3], 1.0),
-                (self.catch, o[kern.OUT_RC : kern.OUT_RC + 9], o[kern.OUT_PC : kern.OUT_PC + 3], o[kern.OUT_TC : kern.OUT_TC + 3], -1.0),
-            ):  # fmt: skip
-                if not (b.free or b.static):
-                    b.push_floats(
-                        m, d, tuple(R), (p[0], p[1], p[2]), Fw, (T[0], T[1], T[2]), self._qfrc, sign
-                    )
-            qfrc_applied += self._qfrc
+            self._push_given()
+
+    def _push_given(self) -> None:
+        """After the compiled step: its force on the bodies that are neither free nor static
+        (through mj_applyFT), then this object's share back into qfrc_applied."""
+        m, d = self.model, self.data
+        o = self._out.tolist()
+        F = (o[kern.OUT_F], o[kern.OUT_F + 1], o[kern.OUT_F + 2])
+        for body, sign, r, p, t in (
+            (self.hook, 1.0, kern.OUT_RH, kern.OUT_PH, kern.OUT_TH),
+            (self.catch, -1.0, kern.OUT_RC, kern.OUT_PC, kern.OUT_TC),
+        ):
+            if not (body.free or body.static):
+                origin = (o[p], o[p + 1], o[p + 2])
+                torque = (o[t], o[t + 1], o[t + 2])
+                body.push_floats(m, d, tuple(o[r : r + 9]), origin, F, torque, self._qfrc, sign)
+        d.qfrc_applied[:] += self._qfrc
 
     def _note_events(self) -> None:
         """The hooks whose state the compiled step changed: their HookState and event."""
