@@ -158,9 +158,15 @@ def build_spec(config: CellConfig) -> mujoco.MjSpec:
     spec.modelname = "unsnap_cell"
     spec.compiler.degree = False
     spec.option.timestep = config.timestep
-    # Full implicit: with implicitfast a grasped box went unstable while the arm lifted it
-    # (tests/robots/sim/test_gripper.py); implicit costs ~31 us a step here vs ~19 us.
-    spec.option.integrator = mujoco.mjtIntegrator.mjINT_IMPLICIT
+    # Euler, semi-implicit in the joint damping (MuJoCo's default eulerdamp): every stiff
+    # velocity term of this cell is joint damping (the servos' and the fingers' kv are moved
+    # into the joints once compiled, `_servo_damping_as_joint_damping`), so Euler integrates
+    # them implicitly and exactly as `implicit` does; `implicit` adds only the derivative of
+    # the Coriolis and centripetal forces, and costs twice the step (mj_step at the pull's
+    # start: about 37 us against 65-73 us). `implicitfast` is not an option: it made a
+    # grasped box unstable while the arm lifted it (tests/robots/sim/test_gripper.py), which
+    # Euler and implicit both lift and hold alike.
+    spec.option.integrator = mujoco.mjtIntegrator.mjINT_EULER
     spec.option.solver = mujoco.mjtSolver.mjSOL_NEWTON
     spec.option.cone = mujoco.mjtCone.mjCONE_ELLIPTIC
     spec.option.impratio = 10.0
