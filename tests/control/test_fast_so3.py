@@ -6,7 +6,16 @@ import numpy as np
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
-from unsnap.control.fast_so3 import exp_rotvec, rotvec_between
+from unsnap.control.fast_so3 import (
+    exp_of,
+    exp_rotvec,
+    log_of,
+    mat9,
+    mul,
+    mul_t,
+    rot_of,
+    rotvec_between,
+)
 from unsnap.geometry.se3 import matrix_to_rotvec, rotvec_to_matrix
 
 rotvecs = st.lists(st.floats(-3.0, 3.0), min_size=3, max_size=3).map(np.array)
@@ -69,3 +78,33 @@ def test_the_tick_versions_equal_their_numpy_forms_bit_for_bit():
         )
         np.testing.assert_array_equal(exp_rotvec(x, y, z), nested)
         np.testing.assert_array_equal(exp_rotvec(x, y, z).dot(R), nested @ R)
+
+
+def _rotations(rng: np.random.Generator, n: int) -> list[np.ndarray]:
+    """Random rotations, the identity, and half turns (the log's branch near pi)."""
+    out = [np.eye(3)]
+    for k in range(n):
+        a = rng.normal(size=3)
+        if k % 4 == 0:
+            a *= np.pi / np.linalg.norm(a)
+        elif k % 4 == 1:
+            a *= 1e-9
+        out.append(rotvec_to_matrix(a))
+    return out
+
+
+def test_the_compiled_forms_are_the_float_forms_to_the_bit():
+    """`log_of(mul_t(...))` is `rotvec_between`, `mul(exp_of(...), R)` is
+    `exp_rotvec(...).dot(R)`: the products summed as numpy's 3x3 products are."""
+    rng = np.random.default_rng(4)
+    Rs = _rotations(rng, 2000)
+    for k in range(len(Rs) - 1):
+        A, B = Rs[k], Rs[k + 1]
+        if k % 7 == 0:
+            B = A.copy()  # zero rotation between them
+        assert log_of(mul_t(rot_of(A), rot_of(B))) == rotvec_between(A, B)
+        r = rng.normal(scale=(1e-9, 0.1, 3.0)[k % 3], size=3)
+        np.testing.assert_array_equal(np.reshape(exp_of(*r), (3, 3)), exp_rotvec(*r))
+        want = exp_rotvec(*r).dot(B)
+        np.testing.assert_array_equal(np.reshape(mul(exp_of(*r), rot_of(B)), (3, 3)), want)
+        np.testing.assert_array_equal(np.reshape(mat9(A.ravel(), 0, 3), (3, 3)), A)

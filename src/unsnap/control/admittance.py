@@ -34,8 +34,9 @@ import numpy as np
 import scipy.linalg
 from numpy.typing import ArrayLike
 
+from unsnap.control.compiled import as_c64, compiled
 from unsnap.control.config_source import with_source
-from unsnap.control.fast_so3 import exp_rotvec
+from unsnap.control.fast_so3 import exp_of, mul, rot_of
 from unsnap.errors import ConfigError, check_range
 from unsnap.geometry.se3 import F64
 
@@ -187,19 +188,49 @@ def discretise(
 
 def shape_wrench(wrench: ArrayLike, config: AdmittanceConfig) -> F64:
     """(6,) -> (6,): soft deadband then norm saturation, separately on force and torque."""
-    return np.array(_shape(np.asarray(wrench, dtype=float).tolist(), config))
+    f = np.array(wrench, dtype=float)
+    _shape_into(f, _shape_numbers(config))
+    return f
 
 
-def _shape(wrench: list[float], config: AdmittanceConfig) -> list[float]:
-    """`shape_wrench` on python floats (6 in, 6 out)."""
-    fx, fy, fz, tx, ty, tz = wrench
+def _shape_numbers(config: AdmittanceConfig) -> tuple[float, float, float, float]:
+    return (
+        float(config.force_deadband),
+        float(config.torque_deadband),
+        float(config.force_saturation),
+        float(config.torque_saturation),
+    )
+
+
+@compiled
+def _shape_into(f: F64, numbers: tuple[float, float, float, float]) -> None:
+    """`shape_wrench` in place on f (6,); numbers: the force and torque deadbands, then
+    their saturations."""
+    fdb, tdb, fsat, tsat = numbers
+    fx, fy, fz, tx, ty, tz = f[0], f[1], f[2], f[3], f[4], f[5]
     nf = math.sqrt(fx * fx + fy * fy + fz * fz)
     nt = math.sqrt(tx * tx + ty * ty + tz * tz)
-    mf = min(max(nf - config.force_deadband, 0.0), config.force_saturation)
-    mt = min(max(nt - config.torque_deadband, 0.0), config.torque_saturation)
+    mf = min(max(nf - fdb, 0.0), fsat)
+    mt = min(max(nt - tdb, 0.0), tsat)
     sf = mf / nf if mf > 0.0 else 0.0
     st = mt / nt if mt > 0.0 else 0.0
-    return [fx * sf, fy * sf, fz * sf, tx * st, ty * st, tz * st]
+    f[0], f[1], f[2], f[3], f[4], f[5] = fx * sf, fy * sf, fz * sf, tx * st, ty * st, tz * st
+
+
+@compiled
+def _advance(
+    f: F64, shape: bool, numbers: tuple[float, float, float, float], c: F64, x: F64, v: F64
+) -> None:
+    """One step of the six axes in place: x, v (6,) from the wrench f (6,) (shaped first
+    where `shape`, in place) with the per-axis coefficients c (6, 6): rows
+    (a11, a12, a21, a22, b1, b2) of s[k+1] = Ad s[k] + Bd F[k]."""
+    if shape:
+        _shape_into(f, numbers)
+    for i in range(6):
+        a11, a12, a21, a22, b1, b2 = c[i, 0], c[i, 1], c[i, 2], c[i, 3], c[i, 4], c[i, 5]
+        xi, vi, fi = x[i], v[i], f[i]
+        x[i] = a11 * xi + a12 * vi + b1 * fi
+        v[i] = a21 * xi + a22 * vi + b2 * fi
 
 
 class AdmittanceFilter:
@@ -214,15 +245,17 @@ class AdmittanceFilter:
         self.config = config
         self.dt = check_range(dt, field="dt", low=0.0, low_inclusive=False, high=1.0, unit="s")
         self.gains = (config.mass.copy(), config.damping.copy(), config.stiffness.copy())
-        # Per-axis (a11, a12, a21, a22, b1, b2) as python floats: six 2x2 updates in plain
-        # arithmetic cost less than a dozen numpy calls on 6-vectors.
-        self._coeffs = [self._axis(i, *(float(g[i]) for g in self.gains)) for i in range(6)]
-        self._x = [0.0] * 6
-        self._v = [0.0] * 6
+        # Per axis (a11, a12, a21, a22, b1, b2): the rows of `_advance`'s coefficients.
+        self._c = np.array([self._axis(*(float(g[i]) for g in self.gains)) for i in range(6)])
+        self._x = np.zeros(6)
+        self._v = np.zeros(6)
         # R_world_task of the translational axes (None: the world axes, the state is world)
         self._R: F64 | None = None
+        self._numbers = _shape_numbers(config)
+        _advance(np.zeros(6), True, self._numbers, self._c, np.zeros(6), np.zeros(6))  # compile
+        _correct(np.eye(4), np.zeros(6), np.empty((4, 4)))  # (`apply_correction`'s)
 
-    def _axis(self, i: int, m: float, d: float, k: float) -> tuple[float, ...]:
+    def _axis(self, m: float, d: float, k: float) -> tuple[float, ...]:
         Ad, Bd = discretise(m, d, k, self.dt, self.config.discretisation)
         return tuple(float(c) for c in (Ad[0, 0], Ad[0, 1], Ad[1, 0], Ad[1, 1], Bd[0], Bd[1]))
 
@@ -235,7 +268,7 @@ class AdmittanceFilter:
         m0, d0, k0 = self.gains
         for i in range(6):
             if M[i] != m0[i] or D[i] != d0[i] or K[i] != k0[i]:
-                self._coeffs[i] = self._axis(i, float(M[i]), float(D[i]), float(K[i]))
+                self._c[i] = self._axis(float(M[i]), float(D[i]), float(K[i]))
         self.gains = (M, D, K)
 
     def set_frame(self, R_world_task: ArrayLike | None) -> None:
@@ -250,7 +283,7 @@ class AdmittanceFilter:
                 raise ConfigError(f"needs a (3, 3) rotation, got {R!r}", field="frame")
             self._R = R.copy()
             x[:3], v[:3] = R.T @ x[:3], R.T @ v[:3]
-        self._x, self._v = x.tolist(), v.tolist()
+        self._x, self._v = x, v
 
     @property
     def frame(self) -> F64 | None:
@@ -260,12 +293,12 @@ class AdmittanceFilter:
     @property
     def state_task(self) -> tuple[F64, F64]:
         """(x, v) (6,) each in the filter's own axes (the task frame when one is set)."""
-        return np.array(self._x), np.array(self._v)
+        return self._x.copy(), self._v.copy()
 
     @property
     def x(self) -> F64:
         """(6,) the correction [m, rad], world frame."""
-        x = np.array(self._x)
+        x = self._x.copy()
         if self._R is not None:
             x[:3] = self._R @ x[:3]
         return x
@@ -273,49 +306,60 @@ class AdmittanceFilter:
     @property
     def v(self) -> F64:
         """(6,) its rate [m/s, rad/s], world frame."""
-        v = np.array(self._v)
+        v = self._v.copy()
         if self._R is not None:
             v[:3] = self._R @ v[:3]
         return v
 
     def reset(self) -> None:
         """Zero correction at rest (entering HYBRID: x_ref = x_hat, no jump)."""
-        self._x = [0.0] * 6
-        self._v = [0.0] * 6
+        self._x = np.zeros(6)
+        self._v = np.zeros(6)
 
     def step(self, wrench: ArrayLike, *, shaped: bool = False) -> F64:
         """Advance one step with the external wrench (6,) [N, N m], world frame, about the
         TCP; deadband and saturation are applied unless `shaped` says it already was.
         Returns the new correction x (6,) [m, rad] (a copy)."""
-        f = np.asarray(wrench, dtype=float).tolist()
-        if not shaped:
-            f = _shape(f, self.config)
+        f = np.array(wrench, dtype=float)  # a copy: the kernel shapes it in place
+        if f.shape != (6,):
+            raise ValueError(f"wrench must be (6,), got {f.shape}")
         R = self._R
+        shape = not shaped
         if R is not None:
-            f[:3] = (R.T @ np.array(f[:3])).tolist()
-        nx, nv = [0.0] * 6, [0.0] * 6
-        for i, (fi, xi, vi, (a11, a12, a21, a22, b1, b2)) in enumerate(
-            zip(f, self._x, self._v, self._coeffs, strict=True)
-        ):
-            nx[i] = a11 * xi + a12 * vi + b1 * fi
-            nv[i] = a21 * xi + a22 * vi + b2 * fi
-        self._x, self._v = nx, nv
-        return np.array(nx) if R is None else self.x
+            if shape:
+                _shape_into(f, self._numbers)
+                shape = False
+            f[:3] = R.T @ f[:3]
+        _advance(f, shape, self._numbers, self._c, self._x, self._v)
+        return self._x.copy() if R is None else self.x
 
 
 def apply_correction(T_world_hat: ArrayLike, x: ArrayLike) -> F64:
     """x_ref = x_hat (+) x: T (4, 4) with the translation x[:3] [m] added and the rotation
     vector x[3:] [rad] applied on the left (about world axes, through the TCP)."""
-    Th = np.asarray(T_world_hat, dtype=float)
+    Th = as_c64(T_world_hat)
     if Th.shape != (4, 4):
         raise ValueError(f"T_world_hat must be (4, 4), got {Th.shape}")
-    dx, dy, dz, rx, ry, rz = np.asarray(x, dtype=float).tolist()
-    # Built from python floats (the same additions as numpy's), one array at the end.
-    (r00, r01, r02, px), (r10, r11, r12, py), (r20, r21, r22, pz), (b0, b1, b2, b3) = Th.tolist()
+    xs = as_c64(x)
+    if xs.shape != (6,):
+        raise ValueError(f"x must be (6,), got {xs.shape}")
+    out = np.empty((4, 4))
+    _correct(Th, xs, out)
+    return out
+
+
+@compiled
+def _correct(Th: F64, x: F64, out: F64) -> None:
+    """`apply_correction` into out (4, 4)."""
+    for i in range(4):
+        for j in range(4):
+            out[i, j] = Th[i, j]
+    out[0, 3] += x[0]
+    out[1, 3] += x[1]
+    out[2, 3] += x[2]
+    rx, ry, rz = x[3], x[4], x[5]
     if rx != 0.0 or ry != 0.0 or rz != 0.0:
-        r00, r01, r02, r10, r11, r12, r20, r21, r22 = (
-            exp_rotvec(rx, ry, rz).dot(Th[:3, :3]).ravel().tolist()
-        )
-    return np.array(
-        (r00, r01, r02, px + dx, r10, r11, r12, py + dy, r20, r21, r22, pz + dz, b0, b1, b2, b3)
-    ).reshape(4, 4)
+        Rm = mul(exp_of(rx, ry, rz), rot_of(Th))
+        for i in range(3):
+            for j in range(3):
+                out[i, j] = Rm[3 * i + j]

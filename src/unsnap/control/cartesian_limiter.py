@@ -21,7 +21,8 @@ from dataclasses import dataclass
 import numpy as np
 from numpy.typing import ArrayLike
 
-from unsnap.control.fast_so3 import exp_rotvec, rotvec_between
+from unsnap.control.compiled import as_c64, compiled
+from unsnap.control.fast_so3 import Mat9, exp_of, exp_rotvec, log_of, mat9, mul, mul_t, rot_of
 from unsnap.errors import check_range
 from unsnap.geometry.se3 import F64
 
@@ -51,6 +52,7 @@ class CartesianLimits:
 _EYE4 = np.eye(4)  # copied, never written: a fresh 4x4 costs less this way than np.eye
 
 
+@compiled
 def braking_speed(distance: float, accel: float, dt: float) -> float:
     """The fastest speed [m/s or rad/s] from which steps of dt, decelerating by accel dt
     each (v, v - a dt, ... while positive), cover at most `distance` before stopping.
@@ -65,6 +67,7 @@ def braking_speed(distance: float, accel: float, dt: float) -> float:
     return n * adt + max(rest, 0.0) / ((n + 1) * dt)
 
 
+@compiled
 def _channel(
     e: tuple[float, float, float],
     v: tuple[float, float, float],
@@ -124,70 +127,170 @@ def _channel(
     return (nx, ny, nz), speed_limited or wn > vmax, accel_limited
 
 
+# ---- the limiter's state, one flat array `s` (STATE,)
+P = 0  # (3) command position [m]
+R = 3  # (9) command rotation, row-major
+V = 12  # (3) command velocity [m/s]
+W = 15  # (3) command angular velocity [rad/s]
+PT = 18  # (3) the previous target's position [m]
+RT = 21  # (9) the previous target's rotation, row-major
+HAS_PREV = 30  # 1: PT / RT hold a target (its velocity is estimated), 0: none
+STATE = 31
+
+
+@compiled
+def _step(
+    T: F64, s: F64, vl: float, al: float, va: float, aa: float, dt: float, out: F64
+) -> tuple[bool, bool]:
+    """`CartesianLimiter.step` on the state array s (advanced in place); the new command
+    into out (4, 4); returns (speed limited, accel limited)."""
+    pt0, pt1, pt2 = T[0, 3], T[1, 3], T[2, 3]
+    Rt = rot_of(T)
+    px, py, pz = s[P], s[P + 1], s[P + 2]
+    Rc = mat9(s, R, 3)
+    ep = (pt0 - px, pt1 - py, pt2 - pz)
+    er = log_of(mul_t(Rt, Rc))
+    if s[HAS_PREV] == 0.0:
+        vt = (0.0, 0.0, 0.0)
+        wt = (0.0, 0.0, 0.0)
+    else:
+        inv = 1.0 / dt
+        vt = ((pt0 - s[PT]) * inv, (pt1 - s[PT + 1]) * inv, (pt2 - s[PT + 2]) * inv)
+        r = log_of(mul_t(Rt, mat9(s, RT, 3)))
+        wt = (r[0] * inv, r[1] * inv, r[2] * inv)
+    s[PT], s[PT + 1], s[PT + 2] = pt0, pt1, pt2
+    for i in range(9):
+        s[RT + i] = Rt[i]
+    s[HAS_PREV] = 1.0
+    v, s1, a1 = _channel(ep, (s[V], s[V + 1], s[V + 2]), vt, vl, al, dt)
+    w, s2, a2 = _channel(er, (s[W], s[W + 1], s[W + 2]), wt, va, aa, dt)
+    vx, vy, vz = v
+    wx, wy, wz = w
+    s[V], s[V + 1], s[V + 2] = vx, vy, vz
+    s[W], s[W + 1], s[W + 2] = wx, wy, wz
+    nx, ny, nz = px + vx * dt, py + vy * dt, pz + vz * dt
+    s[P], s[P + 1], s[P + 2] = nx, ny, nz
+    if wx != 0.0 or wy != 0.0 or wz != 0.0:
+        Rc = mul(exp_of(wx * dt, wy * dt, wz * dt), Rc)
+        for i in range(9):
+            s[R + i] = Rc[i]
+    _pose_into(out, Rc, nx, ny, nz)
+    return s1 or s2, a1 or a2
+
+
+@compiled
+def _pose_into(out: F64, Rm: Mat9, x: float, y: float, z: float) -> None:
+    """out (4, 4) = [[Rm, (x, y, z)], [0, 0, 0, 1]]."""
+    for i in range(3):
+        for j in range(3):
+            out[i, j] = Rm[3 * i + j]
+    out[0, 3], out[1, 3], out[2, 3] = x, y, z
+    out[3, 0], out[3, 1], out[3, 2], out[3, 3] = 0.0, 0.0, 0.0, 1.0
+
+
 class CartesianLimiter:
     """Speed/acceleration-limited pose command for one TCP, advanced every `dt` [s].
 
-    State: `p` (3,) [m], `R` (3, 3), `v` (3,) [m/s], `w` (3,) [rad/s], world frame.
-    After each `step`, `speed_limited` / `accel_limited` say whether a limit shaped it.
+    State: `p` (3,) [m], `R` (3, 3), `v` (3,) [m/s], `w` (3,) [rad/s], world frame (each
+    read as a copy, set by assignment). After each `step`, `speed_limited` /
+    `accel_limited` say whether a limit shaped it. The step is compiled (`_step`, warmed
+    here); tests/control/float_reference.py keeps the float form it reproduces to the bit.
     """
 
     def __init__(self, limits: CartesianLimits, dt: float):
         self.limits = limits
         self.dt = check_range(dt, field="dt", low=0.0, low_inclusive=False, high=1.0, unit="s")
-        self.p = np.zeros(3)
-        self.R = np.eye(3)
-        self.v = (0.0, 0.0, 0.0)
-        self.w = (0.0, 0.0, 0.0)
-        self._pt: list[float] | None = None
-        self._Rt: F64 | None = None
+        self._s = np.zeros(STATE)
+        self._s[R : R + 9] = np.eye(3).ravel()
+        self._lim = (
+            float(limits.linear_speed),
+            float(limits.linear_acceleration),
+            float(limits.angular_speed),
+            float(limits.angular_acceleration),
+            float(self.dt),
+        )
         self.speed_limited = False
         self.accel_limited = False
+        _step(np.eye(4), self._s.copy(), *self._lim, np.empty((4, 4)))  # compile now
+
+    @property
+    def p(self) -> F64:
+        return self._s[P : P + 3].copy()
+
+    @p.setter
+    def p(self, value: ArrayLike) -> None:
+        self._s[P : P + 3] = value
+
+    @property
+    def R(self) -> F64:
+        return self._s[R : R + 9].reshape(3, 3).copy()
+
+    @R.setter
+    def R(self, value: ArrayLike) -> None:
+        self._s[R : R + 9] = np.asarray(value, dtype=float).reshape(9)
+
+    @property
+    def v(self) -> tuple[float, float, float]:
+        x, y, z = self._s[V : V + 3].tolist()
+        return x, y, z
+
+    @v.setter
+    def v(self, value: tuple[float, float, float]) -> None:
+        self._s[V : V + 3] = value
+
+    @property
+    def w(self) -> tuple[float, float, float]:
+        x, y, z = self._s[W : W + 3].tolist()
+        return x, y, z
+
+    @w.setter
+    def w(self, value: tuple[float, float, float]) -> None:
+        self._s[W : W + 3] = value
 
     def reset(self, T_world_cmd: ArrayLike) -> None:
         """Start from pose T (4, 4) at rest."""
         T = np.asarray(T_world_cmd, dtype=float)
-        self.p = T[:3, 3].copy()
-        self.R = T[:3, :3].copy()
-        self.v = (0.0, 0.0, 0.0)
-        self.w = (0.0, 0.0, 0.0)
-        self._pt = None
-        self._Rt = None
+        s = self._s
+        s[:] = 0.0
+        s[P : P + 3] = T[:3, 3]
+        s[R : R + 9] = T[:3, :3].ravel()
 
     @property
     def T_world_cmd(self) -> F64:
         T = _EYE4.copy()
-        T[:3, :3] = self.R
-        T[:3, 3] = self.p
+        T[:3, :3] = self._s[R : R + 9].reshape(3, 3)
+        T[:3, 3] = self._s[P : P + 3]
         return T
 
     @property
     def linear_velocity(self) -> F64:
-        return np.array(self.v)
+        return self._s[V : V + 3].copy()
 
     @property
     def angular_velocity(self) -> F64:
-        return np.array(self.w)
+        return self._s[W : W + 3].copy()
 
     def stopping_pose(self) -> F64:
         """(4, 4) where the command comes to rest if the target froze here now."""
         lim = self.limits
         dt = self.dt
-        vn = math.sqrt(sum(c * c for c in self.v))
-        wn = math.sqrt(sum(c * c for c in self.w))
+        v, w = self.v, self.w
+        vn = math.sqrt(sum(c * c for c in v))
+        wn = math.sqrt(sum(c * c for c in w))
         T = np.eye(4)
         # Distance covered by v, v - a dt, ...: v^2 / (2 a) + v dt / 2.
         sp = (vn / (2.0 * lim.linear_acceleration) + 0.5 * dt) if vn > 0 else 0.0
         sr = (wn / (2.0 * lim.angular_acceleration) + 0.5 * dt) if wn > 0 else 0.0
-        T[:3, 3] = self.p + sp * np.array(self.v)
-        wx, wy, wz = self.w
-        T[:3, :3] = exp_rotvec(sr * wx, sr * wy, sr * wz).dot(self.R) if sr > 0 else self.R
+        T[:3, 3] = self.p + sp * np.array(v)
+        wx, wy, wz = w
+        R_cmd = self.R
+        T[:3, :3] = exp_rotvec(sr * wx, sr * wy, sr * wz).dot(R_cmd) if sr > 0 else R_cmd
         return T
 
     def forget_target_motion(self) -> None:
         """Do not estimate the next target's velocity from the previous target (call when
         the target's meaning changes, e.g. a guard or a mode takes over)."""
-        self._pt = None
-        self._Rt = None
+        self._s[HAS_PREV] = 0.0
 
     def stop_along(self, linear_dir: ArrayLike | None, angular_dir: ArrayLike | None) -> None:
         """Remove at once the velocity components along -linear_dir and -angular_dir
@@ -199,39 +302,12 @@ class CartesianLimiter:
 
     def step(self, T_world_target: ArrayLike) -> F64:
         """Advance one dt toward T_world_target (4, 4); returns the new command (4, 4)."""
-        T = np.asarray(T_world_target, dtype=float)
-        lim = self.limits
-        dt = self.dt
-        pt = T[:3, 3].tolist()
-        Rt = T[:3, :3].copy()
-        px, py, pz = self.p.tolist()
-        ep = (pt[0] - px, pt[1] - py, pt[2] - pz)
-        er = rotvec_between(Rt, self.R)
-        if self._pt is None or self._Rt is None:
-            vt: tuple[float, float, float] = (0.0, 0.0, 0.0)
-            wt: tuple[float, float, float] = (0.0, 0.0, 0.0)
-        else:
-            q = self._pt
-            inv = 1.0 / dt
-            vt = ((pt[0] - q[0]) * inv, (pt[1] - q[1]) * inv, (pt[2] - q[2]) * inv)
-            r = rotvec_between(Rt, self._Rt)
-            wt = (r[0] * inv, r[1] * inv, r[2] * inv)
-        self._pt = pt
-        self._Rt = Rt
-        self.v, s1, a1 = _channel(ep, self.v, vt, lim.linear_speed, lim.linear_acceleration, dt)
-        self.w, s2, a2 = _channel(er, self.w, wt, lim.angular_speed, lim.angular_acceleration, dt)
-        self.speed_limited = s1 or s2
-        self.accel_limited = a1 or a2
-        vx, vy, vz = self.v
-        nx, ny, nz = px + vx * dt, py + vy * dt, pz + vz * dt
-        self.p = np.array((nx, ny, nz))
-        wx, wy, wz = self.w
-        if wx != 0.0 or wy != 0.0 or wz != 0.0:
-            self.R = exp_rotvec(wx * dt, wy * dt, wz * dt).dot(self.R)
-        (r00, r01, r02), (r10, r11, r12), (r20, r21, r22) = self.R.tolist()
-        return np.array(
-            (r00, r01, r02, nx, r10, r11, r12, ny, r20, r21, r22, nz, 0.0, 0.0, 0.0, 1.0)
-        ).reshape(4, 4)
+        T = as_c64(T_world_target)
+        if T.shape != (4, 4):
+            raise ValueError(f"T_world_target must be (4, 4), got {T.shape}")
+        out = np.empty((4, 4))
+        self.speed_limited, self.accel_limited = _step(T, self._s, *self._lim, out)
+        return out
 
 
 def _remove_against(

@@ -1,0 +1,61 @@
+"""How control's per-tick math is compiled: numba in nopython mode, machine code cached on
+disk, plus the one primitive plain Python lacks (a fused multiply-add).
+
+The kernels are written on float64 arrays and plain floats. They are plain IEEE double
+arithmetic (no fast-math, no contraction): each float operation of the Python form they
+replace gives the same bits. Where that form called numpy's BLAS for a 3x3 or a 6x7 product
+(`A.dot(B)`, `A.dot(B.T)`, `J.dot(J.T)`), the kernels use `fma` in the order OpenBLAS's
+kernels sum (k = 0, 1, 2, ...), which reproduces numpy's products to the bit on this
+machine class (tests/control/test_compiled_*.py check it against the float reference).
+
+numba compiles a kernel on its first call with new argument types; the objects that own
+kernels call theirs once when they are built (`warm_*`), so no tick ever compiles.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Callable
+from typing import Any, TypeVar, cast
+
+import numba
+import numpy as np
+from numba import types
+from numba.extending import intrinsic
+from numpy.typing import ArrayLike, NDArray
+
+_Fn = TypeVar("_Fn", bound=Callable[..., Any])
+
+
+def compiled(fn: _Fn) -> _Fn:
+    """`fn` compiled by numba, cached beside the source or in numba's user cache (compiled
+    per process where neither can be written: a read-only install)."""
+    try:
+        return cast(_Fn, numba.njit(cache=True)(fn))
+    except RuntimeError:  # "cannot cache function ...: no locator available"
+        return cast(_Fn, numba.njit(fn))
+
+
+@intrinsic
+def _fma(typingctx: Any, a: Any, b: Any, c: Any) -> Any:
+    sig = types.float64(types.float64, types.float64, types.float64)
+
+    def codegen(context: Any, builder: Any, signature: Any, args: Any) -> Any:
+        return builder.fma(*args)
+
+    return sig, codegen
+
+
+@compiled
+def fma(a: float, b: float, c: float) -> float:
+    """a * b + c rounded once (inside compiled code only)."""
+    return _fma(a, b, c)
+
+
+def as_c64(a: ArrayLike) -> NDArray[np.float64]:
+    """a as the one array type the kernels are compiled for: float64, C-ordered, writable
+    (no copy when it already is one; another layout would make numba compile anew)."""
+    if type(a) is np.ndarray and a.dtype == np.float64:
+        f = a.flags
+        if f.c_contiguous and f.writeable:
+            return a
+    return np.array(a, dtype=np.float64, order="C")
