@@ -86,10 +86,34 @@ def time_pieces(n: int) -> dict[str, float]:
     return res
 
 
+def time_ik_forms(n: int) -> tuple[float, float]:
+    """Median cost [s] of the compiled IK step and of its float form (`step_float`, the
+    step before it was compiled), interleaved on the same inputs."""
+    ctl = _controller()
+    T = ctl.T_world_cmd.copy()
+    q = ctl.q_cmd.copy()
+    qs = (q, q + 1e-9)
+    ts = np.empty((2, n))
+    ik = ctl.ik
+    for k in range(n):
+        for i, f in enumerate((ik.step, ik.step_float)):
+            t0 = time.perf_counter()
+            f(qs[k & 1], T, DT, q)
+            ts[i, k] = time.perf_counter() - t0
+    c, p = np.median(ts, axis=1)
+    return float(c), float(p)
+
+
 def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__)
     ap.add_argument("--ticks", type=int, default=20000, help="timed ticks")
     args = ap.parse_args()
+    t0 = time.perf_counter()
+    _controller()
+    print(
+        f"controller built in {time.perf_counter() - t0:.2f} s "
+        "(its kernels compiled, or loaded from numba's cache)"
+    )
     time_ticks(1000)  # warm-up
     ticks = time_ticks(args.ticks)
     med, p99 = float(np.median(ticks)), float(np.percentile(ticks, 99))
@@ -107,6 +131,11 @@ def main() -> None:
     print(f"  max    {1e6 * ticks.max():6.1f} us")
     pieces = time_pieces(5000)
     print("  pieces (median): " + ", ".join(f"{k} {1e6 * v:.1f} us" for k, v in pieces.items()))
+    c, p = time_ik_forms(5000)
+    print(
+        f"  IK step compiled {1e6 * c:.1f} us vs its float form {1e6 * p:.1f} us "
+        f"(same run): {p / c:.1f}x"
+    )
     costs = compare(3000)
     d, m = costs["dls"], costs["mink-daqp"]
     print(

@@ -31,6 +31,32 @@ import numpy as np
 import scipy.linalg.lapack as lapack
 from numpy.typing import ArrayLike
 
+from unsnap.control.compiled import as_c64
+from unsnap.control.dls_step import (
+    B_HALF,
+    B_HI,
+    B_INV_VMAX,
+    B_LO,
+    B_MID,
+    B_VMAX,
+    BOUNDS,
+    O_DQ,
+    O_E,
+    O_EP,
+    O_Q,
+    OUT,
+    P_DAMPING,
+    P_GAIN,
+    P_GW,
+    P_POSTURE_GAIN,
+    P_SINGULAR,
+    P_TASK_ANGULAR,
+    P_TASK_SPEED,
+    P_W0,
+    P_WR,
+    PRM,
+    dls_step,
+)
 from unsnap.control.fast_so3 import rotvec_between
 from unsnap.control.kinematics import ArmKinematics
 from unsnap.errors import ConfigError, check_range
@@ -133,7 +159,12 @@ class IKResult:
 
 
 class DifferentialIK:
-    """DLS IK on an `ArmKinematics` model. Holds no state between steps but scratch arrays."""
+    """DLS IK on an `ArmKinematics` model. Holds no state between steps but scratch arrays.
+
+    MuJoCo computes the kinematics and the Jacobian; the rest of `step` is one compiled
+    call (`dls_step.dls_step`), compiled (or loaded from numba's disk cache) here, when the
+    IK is built. `step_float` is the same step in python floats and numpy.
+    """
 
     def __init__(self, kinematics: ArmKinematics, config: IKConfig | None = None):
         self.kin = kinematics
@@ -159,10 +190,24 @@ class DifferentialIK:
         self._J = np.zeros((6, kinematics.n))
         self._bind()
         self._wr = float(wr)
+        if kinematics.n != 7:
+            raise ConfigError(f"needs a 7-joint arm, model has {kinematics.n}", field="model")
         # Per-joint bounds as python floats for the per-step checks (same values).
         self._inv_vmax_l = self._inv_vmax.tolist()
         self._mid_l = self._mid.tolist()
         self._half_l = self._half.tolist()
+        b = np.empty((BOUNDS, kinematics.n))
+        b[B_LO], b[B_HI], b[B_VMAX], b[B_INV_VMAX] = self._lo, self._hi, self._vmax, self._inv_vmax
+        b[B_MID], b[B_HALF] = self._mid, self._half
+        self._bounds = b
+        prm = np.empty(PRM)
+        prm[P_WR], prm[P_GAIN] = wr, c.gain
+        prm[P_TASK_SPEED], prm[P_TASK_ANGULAR] = c.task_speed, c.task_angular_speed
+        prm[P_DAMPING], prm[P_SINGULAR] = c.damping, c.singular_damping
+        prm[P_W0], prm[P_POSTURE_GAIN] = c.manipulability_threshold, c.posture_gain
+        prm[P_GW : P_GW + 6] = self._gw
+        self._prm = prm
+        self._warm()
 
     def _bind(self) -> None:
         self._Jp, self._Jr = self._J[:3], self._J[3:]  # row-block views: linear, angular
@@ -171,6 +216,26 @@ class DifferentialIK:
         # a copy copies the views as arrays of their own: view the copy's own _J again
         self.__dict__.update(state)
         self._bind()
+
+    def _warm(self) -> None:
+        """Compile the step's kernel for the argument types `step` passes."""
+        n = self.kin.n
+        J = np.zeros((6, n))
+        J[:, :6] = np.eye(6)
+        q = np.zeros(n)
+        dls_step(
+            J,
+            np.eye(4),
+            np.zeros(3),
+            np.eye(3),
+            q,
+            q,
+            True,
+            self._prm,
+            self._bounds,
+            1e-3,
+            np.empty(OUT),
+        )
 
     def _solve(self, Jw: F64, dx: F64, z: F64, lam2: float) -> tuple[F64, float]:
         """dq = Jw^T A^-1 (dx - Jw z) + z with A = Jw Jw^T + lam2 I (the DLS step plus the
@@ -205,6 +270,54 @@ class DifferentialIK:
         """One step from joints q (7,) toward T_world_target (4, 4), for a cycle of dt [s]
         (which sets the joint-speed bound); q_posture (7,) is the null-space posture
         (default: none, the null space is left alone)."""
+        kin = self.kin
+        q = as_c64(q)
+        T = as_c64(T_world_target)
+        if q.shape != (kin.n,) or T.shape != (4, 4):
+            raise ValueError(f"q must be ({kin.n},) and T (4, 4), got {q.shape}, {T.shape}")
+        kin.update(q)
+        kin.jacobian_rows_into(self._Jp, self._Jr)
+        z = self._zero if q_posture is None else as_c64(q_posture)
+        o = np.empty(OUT)
+        dls_step(
+            self._J,
+            T,
+            kin.tcp_position_view,
+            kin.tcp_rotation_view,
+            q,
+            z,
+            q_posture is not None,
+            self._prm,
+            self._bounds,
+            float(dt),
+            o,
+        )
+        ep, er, manip, jl, vs, dmp, tc, failed = o[O_EP:].tolist()
+        if failed != 0.0:
+            return self.step_float(q, T, dt, q_posture)
+        return IKResult(
+            q=o[O_Q:O_DQ],
+            dq=o[O_DQ:O_E],
+            error=o[O_E:O_EP],
+            position_error=ep,
+            orientation_error=er,
+            joint_limited=jl != 0.0,
+            velocity_scaled=vs != 0.0,
+            damped=dmp != 0.0,
+            task_clamped=tc != 0.0,
+            manipulability=manip,
+        )
+
+    def step_float(
+        self,
+        q: ArrayLike,
+        T_world_target: ArrayLike,
+        dt: float,
+        q_posture: ArrayLike | None = None,
+    ) -> IKResult:
+        """`step` in python floats and numpy (LAPACK's `dposv`): its fallback where the
+        6x6 system is not positive definite (then least squares), and the reference the
+        compiled step is tested against (tests/control/test_compiled_ik.py)."""
         c = self.config
         kin = self.kin
         q = np.asarray(q, dtype=float)
