@@ -86,22 +86,23 @@ def time_pieces(n: int) -> dict[str, float]:
     return res
 
 
-def time_ik_forms(n: int) -> tuple[float, float]:
+def time_ik_forms(n: int, block: int = 250) -> tuple[float, float]:
     """Median cost [s] of the compiled IK step and of its float form (`step_float`, the
-    step before it was compiled), interleaved on the same inputs."""
+    step before it was compiled) on the same inputs, in alternating blocks of calls."""
     ctl = _controller()
     T = ctl.T_world_cmd.copy()
     q = ctl.q_cmd.copy()
     qs = (q, q + 1e-9)
-    ts = np.empty((2, n))
     ik = ctl.ik
-    for k in range(n):
-        for i, f in enumerate((ik.step, ik.step_float)):
+    forms = (ik.step, ik.step_float)
+    ts: tuple[list[float], list[float]] = ([], [])
+    for b in range(2 * max(1, n // block)):
+        f, out = forms[b & 1], ts[b & 1]
+        for k in range(block):
             t0 = time.perf_counter()
             f(qs[k & 1], T, DT, q)
-            ts[i, k] = time.perf_counter() - t0
-    c, p = np.median(ts, axis=1)
-    return float(c), float(p)
+            out.append(time.perf_counter() - t0)
+    return float(np.median(ts[0])), float(np.median(ts[1]))
 
 
 def main() -> None:

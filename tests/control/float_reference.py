@@ -1,6 +1,7 @@
 """The control loop's float forms as they were before the kernels were compiled (commit
 f64530d), kept verbatim as the reference the compiled kernels are tested against
-(tests/control/test_compiled_*.py). Only the names of the classes changed (Float...)."""
+(tests/control/test_compiled_*.py). Only the names changed (Float..., float_...). The IK's
+float form stays in the package (`DifferentialIK.step_float`, the compiled step's fallback)."""
 
 from __future__ import annotations
 
@@ -12,6 +13,7 @@ from numpy.typing import ArrayLike
 from unsnap.control.admittance import AdmittanceConfig, _six, discretise
 from unsnap.control.cartesian_limiter import CartesianLimits
 from unsnap.control.fast_so3 import exp_rotvec, rotvec_between
+from unsnap.control.wrench_guard import GuardLevel, GuardState, WrenchGuardConfig
 from unsnap.errors import ConfigError, check_range
 from unsnap.geometry.se3 import F64
 
@@ -349,3 +351,82 @@ def float_apply_correction(T_world_hat: ArrayLike, x: ArrayLike) -> F64:
     return np.array(
         (r00, r01, r02, px + dx, r10, r11, r12, py + dy, r20, r21, r22, pz + dz, b0, b1, b2, b3)
     ).reshape(4, 4)
+
+
+# ---------------------------------------------------------------- wrench_guard.py
+
+
+def float_grade(ratio: float, c: WrenchGuardConfig) -> GuardLevel:
+    if ratio >= 1.0:
+        return GuardLevel.OVERLOAD
+    if ratio >= c.retreat_fraction:
+        return GuardLevel.RETREAT
+    if ratio >= c.block_fraction:
+        return GuardLevel.BLOCK
+    return GuardLevel.OK
+
+
+class FloatWrenchGuard:
+    """Grades wrenches and constrains command displacements accordingly."""
+
+    def __init__(self, config: WrenchGuardConfig | None = None):
+        self.config = config or WrenchGuardConfig()
+        self.peak_force = 0.0
+        self.peak_torque = 0.0
+
+    def assess(self, wrench_world: ArrayLike) -> GuardState:
+        """Grade the external wrench (6,) [N, N m] at the mount (world frame)."""
+        fx, fy, fz, tx, ty, tz = np.asarray(wrench_world, dtype=float).tolist()
+        c = self.config
+        fn = math.sqrt(fx * fx + fy * fy + fz * fz)
+        tn = math.sqrt(tx * tx + ty * ty + tz * tz)
+        self.peak_force = max(self.peak_force, fn)
+        self.peak_torque = max(self.peak_torque, tn)
+        fr, tr = fn / c.force_limit, tn / c.torque_limit
+        fl, tl = float_grade(fr, c), float_grade(tr, c)
+        return GuardState(
+            fl if fl >= tl else tl,
+            fl,
+            tl,
+            fr,
+            tr,
+            (fx / fn, fy / fn, fz / fn) if fn > 0 else (0.0, 0.0, 0.0),
+            (tx / tn, ty / tn, tz / tn) if tn > 0 else (0.0, 0.0, 0.0),
+        )
+
+
+# ---------------------------------------------------------------- input_check.py
+
+
+def float_valid_transform(T: ArrayLike | None, *, tol: float = 1e-6) -> bool:
+    """True when T is a finite (4, 4) rigid transform: orthonormal right-handed rotation
+    (to `tol`), bottom row (0, 0, 0, 1)."""
+    if T is None:
+        return False
+    try:
+        a = np.asarray(T, dtype=float)
+    except (TypeError, ValueError):
+        return False
+    if a.shape != (4, 4):
+        return False
+    r0, r1, r2, r3 = a.tolist()
+    # A sum of floats is finite only when every term is (inf - inf is nan).
+    if not math.isfinite(sum(r0) + sum(r1) + sum(r2)):
+        return False
+    if r3 != [0.0, 0.0, 0.0, 1.0]:
+        return False
+    a0, a1, a2, _ = r0
+    b0, b1, b2, _ = r1
+    c0, c1, c2, _ = r2
+    # R R^T = I (unit, orthogonal rows) and det R > 0 (right-handed).
+    if (
+        abs(a0 * a0 + a1 * a1 + a2 * a2 - 1.0) > tol
+        or abs(b0 * b0 + b1 * b1 + b2 * b2 - 1.0) > tol
+        or abs(c0 * c0 + c1 * c1 + c2 * c2 - 1.0) > tol
+        or abs(a0 * b0 + a1 * b1 + a2 * b2) > tol
+        or abs(a0 * c0 + a1 * c1 + a2 * c2) > tol
+        or abs(b0 * c0 + b1 * c1 + b2 * c2) > tol
+    ):
+        return False
+    det = a0 * (b1 * c2 - b2 * c1) - a1 * (b0 * c2 - b2 * c0) + a2 * (b0 * c1 - b1 * c0)
+    return det > 0.0

@@ -406,8 +406,7 @@ class ArmController:
 
     def _wrench_at_tcp(self, w: F64) -> F64:
         """Move the torque's reference point from the mount to the TCP (world frame)."""
-        R = self.safety.limiter.R
-        rx, ry, rz = R.dot(self._r_ft_tcp).tolist()  # mount -> TCP
+        rx, ry, rz = self.safety.limiter.rotate(self._r_ft_tcp).tolist()  # mount -> TCP
         fx, fy, fz, tx, ty, tz = w.tolist()
         # tau_tcp = tau_mount + (p_mount - p_tcp) x f = tau_mount - r x f
         return np.array(

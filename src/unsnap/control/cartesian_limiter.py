@@ -21,6 +21,7 @@ from dataclasses import dataclass
 import numpy as np
 from numpy.typing import ArrayLike
 
+from unsnap.control.blas import gemv_rows
 from unsnap.control.compiled import as_c64, compiled
 from unsnap.control.fast_so3 import Mat9, exp_of, exp_rotvec, log_of, mat9, mul, mul_t, rot_of
 from unsnap.errors import check_range
@@ -188,6 +189,14 @@ def _pose_into(out: F64, Rm: Mat9, x: float, y: float, z: float) -> None:
     out[3, 0], out[3, 1], out[3, 2], out[3, 3] = 0.0, 0.0, 0.0, 1.0
 
 
+@compiled
+def _rotate(s: F64, v: F64, out: F64) -> None:
+    R_cmd = np.empty((3, 3))
+    for i in range(9):
+        R_cmd[i // 3, i % 3] = s[R + i]
+    gemv_rows(R_cmd, v, out)
+
+
 class CartesianLimiter:
     """Speed/acceleration-limited pose command for one TCP, advanced every `dt` [s].
 
@@ -212,6 +221,7 @@ class CartesianLimiter:
         self.speed_limited = False
         self.accel_limited = False
         _step(np.eye(4), self._s.copy(), *self._lim, np.empty((4, 4)))  # compile now
+        _rotate(self._s, np.zeros(3), np.empty(3))
 
     @property
     def p(self) -> F64:
@@ -261,6 +271,13 @@ class CartesianLimiter:
         T[:3, :3] = self._s[R : R + 9].reshape(3, 3)
         T[:3, 3] = self._s[P : P + 3]
         return T
+
+    def rotate(self, v: F64) -> F64:
+        """R v: the vector v (3,) of the command's frame in the world frame, as
+        `R.dot(v)` gives it."""
+        out = np.empty(3)
+        _rotate(self._s, v, out)
+        return out
 
     @property
     def linear_velocity(self) -> F64:

@@ -14,7 +14,9 @@ kernels call theirs once when they are built (`warm_*`), so no tick ever compile
 
 from __future__ import annotations
 
+import functools
 from collections.abc import Callable
+from pathlib import Path
 from typing import Any, TypeVar, cast
 
 import numba
@@ -28,11 +30,34 @@ _Fn = TypeVar("_Fn", bound=Callable[..., Any])
 
 def compiled(fn: _Fn) -> _Fn:
     """`fn` compiled by numba, cached beside the source or in numba's user cache (compiled
-    per process where neither can be written: a read-only install)."""
+    per process where neither can be written: a read-only install).
+
+    The cache is keyed on every file of this package that defines kernels, not only on
+    fn's own: numba checks only the function's file, so a kernel that inlines a callee of
+    another file (most here use fast_so3's, blas's, fma) would otherwise go on running the
+    callee as it was when its cache was written."""
     try:
-        return cast(_Fn, numba.njit(cache=True)(fn))
+        d = numba.njit(cache=True)(fn)
     except RuntimeError:  # "cannot cache function ...: no locator available"
         return cast(_Fn, numba.njit(fn))
+    index: Any = getattr(getattr(d, "_cache", None), "_cache_file", None)
+    if not hasattr(index, "_source_stamp"):  # another numba's internals: no disk cache
+        return cast(_Fn, numba.njit(fn))
+    index._source_stamp = (index._source_stamp, kernel_files_stamp())
+    return cast(_Fn, d)
+
+
+@functools.cache
+def kernel_files_stamp() -> tuple[tuple[str, float, int], ...]:
+    """(name, mtime, size) of each module of unsnap.control that defines compiled code."""
+    here = Path(__file__).parent
+    out = []
+    for f in sorted(here.glob("*.py")):
+        text = f.read_text(encoding="utf-8")
+        if "@compiled" in text or "@intrinsic" in text:
+            st = f.stat()
+            out.append((f.name, st.st_mtime, st.st_size))
+    return tuple(out)
 
 
 @intrinsic

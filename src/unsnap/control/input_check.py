@@ -9,6 +9,9 @@ import math
 import numpy as np
 from numpy.typing import ArrayLike
 
+from unsnap.control.compiled import as_c64, compiled
+from unsnap.geometry.se3 import F64
+
 
 def finite_vector(x: ArrayLike | None, n: int) -> bool:
     """True when x is an (n,) array of finite numbers."""
@@ -30,20 +33,31 @@ def valid_transform(T: ArrayLike | None, *, tol: float = 1e-6) -> bool:
     if T is None:
         return False
     try:
-        a = np.asarray(T, dtype=float)
+        a = as_c64(T)
     except (TypeError, ValueError):
         return False
     if a.shape != (4, 4):
         return False
-    r0, r1, r2, r3 = a.tolist()
+    return bool(_rigid(a, float(tol)))
+
+
+@compiled
+def _rigid(a: F64, tol: float) -> bool:
+    """`valid_transform`'s test of a (4, 4) float array, the float form's operations."""
     # A sum of floats is finite only when every term is (inf - inf is nan).
-    if not math.isfinite(sum(r0) + sum(r1) + sum(r2)):
+    s = 0.0
+    for i in range(3):
+        r = 0.0
+        for j in range(4):
+            r += a[i, j]
+        s = r if i == 0 else s + r
+    if not math.isfinite(s):
         return False
-    if r3 != [0.0, 0.0, 0.0, 1.0]:
+    if not (a[3, 0] == 0.0 and a[3, 1] == 0.0 and a[3, 2] == 0.0 and a[3, 3] == 1.0):
         return False
-    a0, a1, a2, _ = r0
-    b0, b1, b2, _ = r1
-    c0, c1, c2, _ = r2
+    a0, a1, a2 = a[0, 0], a[0, 1], a[0, 2]
+    b0, b1, b2 = a[1, 0], a[1, 1], a[1, 2]
+    c0, c1, c2 = a[2, 0], a[2, 1], a[2, 2]
     # R R^T = I (unit, orthogonal rows) and det R > 0 (right-handed).
     if (
         abs(a0 * a0 + a1 * a1 + a2 * a2 - 1.0) > tol
@@ -56,3 +70,9 @@ def valid_transform(T: ArrayLike | None, *, tol: float = 1e-6) -> bool:
         return False
     det = a0 * (b1 * c2 - b2 * c1) - a1 * (b0 * c2 - b2 * c0) + a2 * (b0 * c1 - b1 * c0)
     return det > 0.0
+
+
+def warm_input_check() -> None:
+    """Compile (or load from numba's cache) `valid_transform`'s kernel: call when the
+    object that will check targets per tick is built."""
+    _rigid(np.eye(4), 1e-6)

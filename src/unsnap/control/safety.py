@@ -24,7 +24,7 @@ from numpy.typing import ArrayLike
 from unsnap.control.cartesian_limiter import CartesianLimiter, CartesianLimits
 from unsnap.control.config_source import with_source
 from unsnap.control.fast_so3 import exp_rotvec, rotvec_between
-from unsnap.control.input_check import finite_vector, valid_transform
+from unsnap.control.input_check import finite_vector, valid_transform, warm_input_check
 from unsnap.control.watchdog import Watchdog
 from unsnap.control.wrench_guard import GuardLevel, GuardState, WrenchGuard, WrenchGuardConfig
 from unsnap.errors import ConfigError, check_range
@@ -104,6 +104,7 @@ class SafetyLayer:
         self.status = SafetyStatus()
         self._guarding = False
         self._blind_hold: F64 | None = None
+        warm_input_check()
 
     def reset(self, T_world_cmd: ArrayLike) -> None:
         """Start commanding from pose T (4, 4) at rest."""

@@ -26,6 +26,7 @@ from typing import NamedTuple
 import numpy as np
 from numpy.typing import ArrayLike
 
+from unsnap.control.compiled import as_c64, compiled
 from unsnap.errors import ConfigError, check_range
 from unsnap.geometry.se3 import F64
 
@@ -106,43 +107,65 @@ class GuardState(NamedTuple):
     torque_dir: tuple[float, float, float]
 
 
-def _grade(ratio: float, c: WrenchGuardConfig) -> GuardLevel:
+_LEVELS = tuple(GuardLevel)  # by value: _LEVELS[i] is GuardLevel(i)
+
+
+@compiled
+def _grade(ratio: float, block: float, retreat: float) -> int:
     if ratio >= 1.0:
-        return GuardLevel.OVERLOAD
-    if ratio >= c.retreat_fraction:
-        return GuardLevel.RETREAT
-    if ratio >= c.block_fraction:
-        return GuardLevel.BLOCK
-    return GuardLevel.OK
+        return 3  # OVERLOAD
+    if ratio >= retreat:
+        return 2  # RETREAT
+    if ratio >= block:
+        return 1  # BLOCK
+    return 0
+
+
+@compiled
+def _assess(
+    w: F64, numbers: tuple[float, float, float, float]
+) -> tuple[
+    int, int, float, float, float, float, tuple[float, float, float], tuple[float, float, float]
+]:
+    """`WrenchGuard.assess`'s numbers for w (6,): the force and torque levels, |F| and
+    |tau|, their ratios to the limits, and their unit directions. numbers: force limit,
+    torque limit, block fraction, retreat fraction."""
+    force_limit, torque_limit, block, retreat = numbers
+    fx, fy, fz, tx, ty, tz = w[0], w[1], w[2], w[3], w[4], w[5]
+    fn = math.sqrt(fx * fx + fy * fy + fz * fz)
+    tn = math.sqrt(tx * tx + ty * ty + tz * tz)
+    fr, tr = fn / force_limit, tn / torque_limit
+    fd = (fx / fn, fy / fn, fz / fn) if fn > 0 else (0.0, 0.0, 0.0)
+    td = (tx / tn, ty / tn, tz / tn) if tn > 0 else (0.0, 0.0, 0.0)
+    return _grade(fr, block, retreat), _grade(tr, block, retreat), fn, tn, fr, tr, fd, td
 
 
 class WrenchGuard:
-    """Grades wrenches and constrains command displacements accordingly."""
+    """Grades wrenches and constrains command displacements accordingly (the grading is
+    compiled, `_assess`, and compiled or loaded from numba's cache here)."""
 
     def __init__(self, config: WrenchGuardConfig | None = None):
         self.config = config or WrenchGuardConfig()
+        c = self.config
+        self._numbers = (
+            float(c.force_limit),
+            float(c.torque_limit),
+            float(c.block_fraction),
+            float(c.retreat_fraction),
+        )
         self.peak_force = 0.0
         self.peak_torque = 0.0
+        _assess(np.zeros(6), self._numbers)
 
     def assess(self, wrench_world: ArrayLike) -> GuardState:
         """Grade the external wrench (6,) [N, N m] at the mount (world frame)."""
-        fx, fy, fz, tx, ty, tz = np.asarray(wrench_world, dtype=float).tolist()
-        c = self.config
-        fn = math.sqrt(fx * fx + fy * fy + fz * fz)
-        tn = math.sqrt(tx * tx + ty * ty + tz * tz)
+        w = as_c64(wrench_world)
+        if w.shape != (6,):
+            raise ValueError(f"wrench_world must be (6,), got {w.shape}")
+        fl, tl, fn, tn, fr, tr, fd, td = _assess(w, self._numbers)
         self.peak_force = max(self.peak_force, fn)
         self.peak_torque = max(self.peak_torque, tn)
-        fr, tr = fn / c.force_limit, tn / c.torque_limit
-        fl, tl = _grade(fr, c), _grade(tr, c)
-        return GuardState(
-            fl if fl >= tl else tl,
-            fl,
-            tl,
-            fr,
-            tr,
-            (fx / fn, fy / fn, fz / fn) if fn > 0 else (0.0, 0.0, 0.0),
-            (tx / tn, ty / tn, tz / tn) if tn > 0 else (0.0, 0.0, 0.0),
-        )
+        return GuardState(_LEVELS[fl if fl >= tl else tl], _LEVELS[fl], _LEVELS[tl], fr, tr, fd, td)
 
     def constrain(
         self, linear: ArrayLike, angular: ArrayLike, state: GuardState, dt: float
