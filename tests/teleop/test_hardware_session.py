@@ -224,3 +224,42 @@ def test_the_viewer_draws_the_arms_at_the_joint_angles_the_fri_reports(sim_hande
         moved[n] = float(np.linalg.norm(T_drawn[:3, 3] - kin[n].T_world_ft()[:3, 3]))
     assert moved["left"] > 0.01, moved  # the operator moved the fixation arm: drawn there
     assert moved["right"] < 0.002, moved
+
+
+@pytest.mark.slow  # about 5 s: the affordances, connecting, 2 s of wall-clock session
+def test_a_paused_hardware_session_keeps_commanding_the_held_pose(sim_handes):
+    cell = _cell({n: s.port for n, s in sim_handes.items()})
+    arms, sources = _fake_arms(cell)
+    hw = HardwareCell.from_cell(cell, arms=arms)
+    op = SimulatedOperator(OperatorConfig(jump_rate=0.0), seed=3)
+    with hw:
+        session = build_hardware_session(hw, SessionConfig(timeout=30.0), op)
+        t_start = session.t
+        while session.t - t_start < 1.0 and not session.phase.terminal:
+            last = session.tick()  # the operator moves the fixation arm
+        assert last is not None and not session.phase.terminal
+        held = {n: a.command.q.copy() for n, a in last.arms.items() if a.command is not None}
+        session.pause()
+        robots = {n: s.last.robot for n, s in sources.items() if s.last is not None}
+        seen = {n: len(r.commands) for n, r in robots.items()}
+        t_paused = session.t
+        ticks = [session.tick() for _ in range(100)]  # paced by the FRI's 5 ms period
+        assert all(tk is not None and tk.paused and tk.t == t_paused for tk in ticks)
+        assert session.t == t_paused and not session.phase.terminal
+        for n, r in robots.items():
+            during = np.array([c.q for c in r.commands[seen[n] :]])
+            assert len(during) >= 20, n  # the FRI loop is commanded all along
+            # a bounded step or two onto the last command, then that command: no jump, no brake
+            assert np.abs(np.diff(during, axis=0)).max() < 0.01, n
+            np.testing.assert_allclose(during[-1], held[n], atol=1e-9)
+            np.testing.assert_allclose(ticks[-1].arms[n].q, held[n], atol=1e-6)
+        session.resume()
+        while session.t - t_paused < 0.5 and not session.phase.terminal:
+            after = session.tick()
+        assert after is not None and not after.paused and after.t > t_paused
+        moved = np.abs(after.arms["left"].q - held["left"]).max()
+        assert moved > 1e-3  # the operator drives the fixation arm again
+        session.estop()
+        session.tick()
+    for n, r in robots.items():
+        assert r.violations == [], (n, r.violations[:3])

@@ -3,7 +3,7 @@ browser download): the session runs as the demo runs it (`SessionViewer.run` in 
 thread, as fast as it goes), the page's Pause stops the session time it shows and the
 simulation (the arms hold exactly), Resume lets it go on, and at the end the page shows the
 result banner and the "Session ended" window. The stiffness slider's field sets the pulling
-arm's K (read back from its controller). Screenshots go to $UNSNAP_TEST_ARTIFACTS/viz
+arm's K (read back from its controller and from the next Ticks). Screenshots go to $UNSNAP_TEST_ARTIFACTS/viz
 when set."""
 
 from __future__ import annotations
@@ -101,6 +101,9 @@ def test_pause_resume_and_the_result_banner_in_the_browser(free_port: int, tmp_p
             assert session.controllers[arm].admittance.gains[2][0] == 3000.0
             assert bridge.impedance_changes[-1].stiffness[:3] == (3000.0,) * 3
             assert session.t == t_paused  # still paused
+            # the next Ticks report the new K (subscribed while the session thread waits)
+            next_k: list[float] = []
+            session.subscribe(lambda tk: next_k.append(float(tk.arms[arm].gains[2][0])))
 
             # Resume: the time moves on, and at the end the banner gives the result.
             pace["x"] = 0.0  # flat out from here, as the demo runs
@@ -110,6 +113,7 @@ def test_pause_resume_and_the_result_banner_in_the_browser(free_port: int, tmp_p
             assert "error" not in done, done.get("error")
             result = done["result"]
             assert session.t > t_paused
+            assert next_k and next_k[0] == 3000.0  # the first Tick after the change has it
             verdict = "SUCCESS" if result.success else "FAILED"
             page.get_by_text("Session ended").first.wait_for(timeout=60_000)
             page.get_by_text(re.compile(verdict)).first.wait_for(timeout=60_000)

@@ -100,11 +100,29 @@ def test_the_demo_shows_the_controls_it_handles_and_not_the_active_arm(running) 
     assert not _visible(gui, "controls/start")  # Resume shows only while paused
 
 
+class _NoCamera:
+    snapshot = None  # no camera image yet
+
+
+def _teleop_bridge(session: Session) -> tuple[SessionViewer, MemoryGui]:
+    """The bridge `unsnap teleop` makes (teleop_cli.camera_session_viewer)."""
+    from unsnap.teleop.teleop_cli import camera_session_viewer
+
+    viewer = Viewer(session.cell.model, headless=True)
+    assert isinstance(viewer.gui, MemoryGui)
+    bridge = camera_session_viewer(
+        session, viewer, _NoCamera(), rebuild=lambda: _session(timeout=0.1)
+    )
+    bridge.attach()
+    return bridge, viewer.gui
+
+
 def test_teleop_and_view_show_only_what_works_there() -> None:
     session = _session()
-    _, gui = _bridge(session)  # teleop's bridge: paced by the wall clock, no rebuild
-    assert _visible(gui, "controls/estop") and _visible(gui, "impedance/stiffness")
-    for key in ("controls/pause", "controls/start", "controls/reset", "controls/arm"):
+    _, gui = _teleop_bridge(session)  # paced by the wall clock: Pause holds the arms
+    for key in ("controls/estop", "controls/pause", "controls/reset", "impedance/stiffness"):
+        assert _visible(gui, key), key
+    for key in ("controls/start", "controls/arm"):
         assert not _visible(gui, key), key
     baseline = build_session(SessionConfig(timeout=30.0, hybrid=False, dual_arm=False), seed=1)
     _, gui = _bridge(baseline, pausable=True)  # position control: no admittance to tune
@@ -165,6 +183,26 @@ def test_an_out_of_range_gain_is_clamped_with_a_note_never_applied(running) -> N
     note = gui["impedance/note"].props["content"]
     assert "stiffness 9000 is outside" in note and f"{hi:g} applied" in note
     assert gui.value("impedance/stiffness") == hi  # the slider shows what runs
+
+
+def test_teleops_pause_holds_the_session_which_goes_on_ticking_until_resume() -> None:
+    s = _session()
+    bridge, gui = _teleop_bridge(s)
+    for _ in range(20):
+        s.tick()
+    gui.click("controls/pause")
+    s.tick()  # handled at the end of this tick: the session holds from the next one
+    assert s.paused and not bridge.paused  # the session's own pause, not a wait
+    t, q = s.t, s.cell.data.qpos.copy()
+    ticks = [s.tick() for _ in range(10)]  # it goes on ticking, holding (a paced driver)
+    assert all(tk is not None and tk.paused and tk.t == t for tk in ticks)
+    np.testing.assert_array_equal(s.cell.data.qpos, q)
+    bridge.viewer.update(bridge.frame())  # what the viewer's thread draws
+    assert _visible(gui, "controls/start") and not _visible(gui, "controls/pause")  # Resume
+    gui.click("controls/start")
+    for _ in range(10):
+        last = s.tick()
+    assert last is not None and not last.paused and s.t > t and not bridge.frame().paused
 
 
 def test_estop_while_paused_ends_the_session() -> None:

@@ -27,6 +27,11 @@ class RealTimePacer:
         self._origin: float | None = None
         self.lag = 0.0
 
+    def restart(self) -> None:
+        """The next `wait(t)` starts the schedule again from then (after a pause, whose wall
+        time the session must not catch up on)."""
+        self._origin = None
+
     def wait(self, t: float) -> None:
         now = self._clock()
         if self._origin is None:

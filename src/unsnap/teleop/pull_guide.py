@@ -97,11 +97,21 @@ class PullGuide:
         self._accepted = self._hand0.copy()  # the last hand position taken as real
         self._away: tuple[float, F64] | None = None  # (since [s], where) a jump went to
         self.glitches = 0  # jumps held off so far
+        self._reanchor = False
+
+    def reanchor(self) -> None:
+        """The hand's next position counts as where the guided point is now (after a pause:
+        the clutch re-engaged there), so the hand's motion counts from then on."""
+        self._reanchor = True
 
     def point(self, p_hand: F64, p_tcp: F64, t: float) -> F64:
         """(3,) the guided position [m] for the hand at `p_hand` with the gripper at `p_tcp`,
         at time `t` [s]."""
         p_hand = np.asarray(p_hand, dtype=float)
+        if self._reanchor:
+            self._reanchor = False
+            self._hand0, self._point0 = p_hand.copy(), self._last.copy()
+            self._accepted, self._away = p_hand.copy(), None
         resumed = self._t_last is not None and t - self._t_last > self.gap
         self._t_last = t
         if not resumed and np.linalg.norm(p_hand - self._accepted) > self.jump:

@@ -96,6 +96,8 @@ class Session:
         seed: int | None = None,
     ):
         self.config = cfg = config or SessionConfig()
+        self._paused = False
+        self._t_paused = 0.0  # [s] session time when the pause began
         backend: CellBackend = (
             SimBackend(cell, cfg.control_period) if isinstance(cell, SimCell) else cell
         )
@@ -329,6 +331,9 @@ class Session:
 
     @property
     def t(self) -> float:
+        """Session time [s]: the backend's since the start, less the pauses."""
+        if self._paused:
+            return self._t_paused
         return self.backend.t - self.t0
 
     @property
@@ -358,6 +363,33 @@ class Session:
             raise ConfigError("the session has already ticked", field="start_clock")
         self.t0 = self.backend.t
         self.last_tick = self.last_tick._replace(t=self.t) if self.last_tick else None
+
+    @property
+    def paused(self) -> bool:
+        return self._paused and not self.phase.terminal
+
+    def pause(self) -> None:
+        """Hold the session from the next tick on, until `resume()`: session time stops;
+        each tick commands every arm to where its last command put it (the hardware keeps
+        being commanded every period, so it holds and never jumps; the simulator is not
+        stepped at all, the tick waits one control period instead), runs the monitors (an
+        e-stop or an overload still ends the session) and publishes the last Tick again,
+        marked paused, with the joints read now. The operator is not asked meanwhile (an
+        operator source with a `hold(view)` method is told instead, to keep its link)."""
+        if not self._paused and not self.phase.terminal:
+            self._t_paused = self.t
+            self._paused = True
+
+    def resume(self) -> None:
+        """Go on after `pause()`, session time from where it stopped. The operator's hand
+        is re-anchored: the clutch engages again at the arm's held command and the pull
+        guide counts the hand's motion from there, so a hand moved meanwhile moves nothing."""
+        if self._paused:
+            self._paused = False
+            self.t0 = self.backend.t - self._t_paused  # the time goes on from the pause
+            self._clutch.release()
+            if self._guide is not None:
+                self._guide.reanchor()
 
     def estop(self) -> None:
         """Operator e-stop: every arm holds, the session ends as failed (reason ESTOP)."""
@@ -669,7 +701,10 @@ class Session:
             self._publish_final()
             return self.last_tick
         try:
-            self._tick()
+            if self._paused:
+                self._hold_tick()
+            else:
+                self._tick()
         except HardwareError as e:
             if self._asking_operator:
                 self._asking_operator = False
@@ -697,6 +732,7 @@ class Session:
                 verdict=self._failure_verdict(),
                 notes=self._notes_tuple(),
                 transitions=tuple(self.log.transitions[self._published_transitions :]),
+                paused=False,
             )
         )
 
@@ -790,6 +826,51 @@ class Session:
                 self.backend.arms[name].hold()
             except HardwareError as e:
                 self.notes.append(f"t={self.t:.2f}s {name}: could not hold: {e}")
+
+    def _hold_tick(self) -> None:
+        """One tick of a paused session (`pause`)."""
+        last = self.last_tick
+        assert last is not None
+        arms = dict(last.arms)
+        sim = isinstance(self.backend, SimBackend)
+        for name in self.arm_names:
+            st = self.backend.arms[name].read_state()
+            kin = self._meas_kin[name]
+            kin.update(st.q)
+            if not sim:
+                cmd = self._last_cmd.get(name)
+                self.backend.arms[name].send_joint_command(cmd.q if cmd is not None else st.q)
+            arms[name] = arms[name]._replace(
+                q=st.q,
+                dq=st.dq,
+                T_world_tcp=kin.T_world_tcp(),
+                gains=self.controllers[name].admittance.gains,  # an operator may set them
+            )
+        hold = getattr(self.operator, "hold", None)
+        if hold is not None:
+            self._asking_operator = True
+            hold(self.last_view or self.view())
+            self._asking_operator = False
+        if sim:
+            time.sleep(self.backend.control_period)
+        else:
+            self.backend.advance()
+        if self._last_cmd:
+            self._monitor(self._last_cmd)
+        if self.phase.terminal and not self._stopped:
+            self._hold_all()
+        n = self._published_transitions
+        self._publish(
+            last._replace(
+                t=self.t,
+                arms=arms,
+                phase=self.phase,
+                verdict=self._failure_verdict() if self.phase is Phase.FAILED else None,
+                notes=self._notes_tuple(),
+                transitions=tuple(self.log.transitions[n:]),
+                paused=not self.phase.terminal,
+            )
+        )
 
     def _tick(self) -> None:
         c = self.config

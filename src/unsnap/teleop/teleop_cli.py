@@ -77,7 +77,8 @@ def run_realtime(
     max_wall_s: float = math.inf,
 ) -> SessionResult:
     """Tick `session` until it ends, never ahead of the wall clock (it may fall behind when
-    the simulation is slower than real time: then it runs flat out). Ends the session as
+    the simulation is slower than real time: then it runs flat out; a pause's wall time is
+    not caught up on: the schedule starts again after it). Ends the session as
     OPERATOR_LOST when the camera stream ends (unless the part is already released and the
     session is about to finish), and as ESTOP on Ctrl-C or after `max_wall_s` [s]."""
     wall0 = clock()
@@ -96,7 +97,10 @@ def run_realtime(
             elapsed = clock() - wall0
             if elapsed > max_wall_s:
                 session.abort(Failure.ESTOP, f"stopped after {max_wall_s:g} s wall time")
-            pacer.wait(session.t - t0)
+            if session.paused:
+                pacer.restart()
+            else:
+                pacer.wait(session.t - t0)
     except KeyboardInterrupt:
         session.abort(Failure.ESTOP, "interrupted (Ctrl-C)")
     return session.result(clock() - wall0)
@@ -114,9 +118,17 @@ def viewer_model(session: Session, assembly: Any) -> Any:
     return cell_model(session.backend.mounts, assembly)
 
 
-def camera_session_viewer(session: Session, viewer: Any, operator: CameraOperator) -> Any:
+def camera_session_viewer(
+    session: Session,
+    viewer: Any,
+    operator: CameraOperator,
+    *,
+    rebuild: Callable[[], Session] | None = None,
+) -> Any:
     """A `SessionViewer` whose frames also carry the camera image with the landmarks and
-    the hand's 3D keypoints."""
+    the hand's 3D keypoints. Its Pause holds the arms through `Session.pause` (the session
+    is paced by the wall clock; on hardware the arms keep being commanded); Reset (with
+    `rebuild`) runs a new session on the same cell with the same camera."""
     from unsnap.viz.frame import CameraView, HandView
     from unsnap.viz.session_viewer import SessionViewer
 
@@ -136,7 +148,7 @@ def camera_session_viewer(session: Session, viewer: Any, operator: CameraOperato
             hand = replace(hand, landmarks_world=snap.keypoints_world, grip=snap.grip)
             return replace(f, camera=self._camera, hand=hand)
 
-    return CameraSessionViewer(session, viewer)
+    return CameraSessionViewer(session, viewer, pausable=True, holds=True, rebuild=rebuild)
 
 
 def no_pose_reasons(counts: dict[Status, int]) -> str:
@@ -332,11 +344,18 @@ def teleop(
                 else f"gave no frame within {FIRST_FRAME_TIMEOUT_S:g} s"
             )
             raise fail(f"camera {camera!r} {what}{why}")
-        if hw is not None:
+
+        def new_session() -> Session:
+            """A session on this cell (the hardware: connected already, or now)."""
+            if hw is None:
+                return build_session(cfg, seed=seed, operator=operator, assembly=asm)
             from unsnap.teleop.hardware import build_hardware_session
 
+            return build_hardware_session(hw, cfg, operator, seed=seed, assembly=asm)
+
+        if hw is not None:
             try:  # connects every device or none, waits for the FRI sessions to command
-                session = build_hardware_session(hw, cfg, operator, seed=seed, assembly=asm)
+                session = new_session()
             except UnsnapError as e:
                 raise fail(f"--cell {cell}: {e}") from None
         assert session is not None
@@ -351,21 +370,28 @@ def teleop(
                 port=port,
             )
             typer.echo(f"viewer: {viewer.url}")
-            bridge = camera_session_viewer(session, viewer, operator)
+            bridge = camera_session_viewer(session, viewer, operator, rebuild=new_session)
             bridge.attach()
         where = "the simulated cell" if hw is None else f"the hardware cell {cell}"
         typer.echo(
             f"unsnap teleop: {asm.name}, method {cfg.method} on {where}, camera {camera}, "
             f"T_world_cam from {calibration or 'the default pose'}; show your hand"
         )
-        result = run_realtime(session, operator)
-        _report(result, operator, typer.echo)
-        if hw is not None:
-            _report_pacing(session, typer.echo)
-        if viewer is not None and bridge is not None:
-            # Frames go at the viewer's rate, so the last tick may not be among them.
-            viewer.submit(bridge.frame())
-            time.sleep(VIEWER_LINGER_S)
+
+        def report(s: Session, result: SessionResult) -> None:
+            _report(result, operator, typer.echo)
+            if hw is not None:
+                _report_pacing(s, typer.echo)
+
+        if bridge is not None:
+            # reported at the end; the viewer stays up VIEWER_LINGER_S (a Reset there runs
+            # the session again)
+            session, result = bridge.run(
+                linger=VIEWER_LINGER_S, on_end=report, drive=lambda s: run_realtime(s, operator)
+            )
+        else:
+            result = run_realtime(session, operator)
+            report(session, result)
         if not result.success and operator.frames > 0 and operator.pose_frames == 0:
             reasons = no_pose_reasons(operator.status_counts())
             raise fail(

@@ -40,7 +40,7 @@ class ArmTick(NamedTuple):
     the admittance's (M, D, K), (6,) each, in use [kg | kg m^2, N s/m | N m s/rad, N/m |
     N m/rad]; tuning: the impedance tuner's output in use (gains, task frame, force budget)
     where the arm's controller has a tuner, else None. A Tick received over the link
-    (transport/tick_feed.py) has no command, gains, tuning or dq (None): they stay with the
+    (transport/tick_feed.py) has no command, tuning or dq (None): they stay with the
     controller.
     """
 
@@ -93,7 +93,8 @@ class Tick(NamedTuple):
     verdict: why the session failed (a monitor's finding, an abort, a grasp given up),
     None while it runs or after a success; notes: the session's notes so far;
     truth: the simulator's ground truth, None on hardware (only metrics read it);
-    transitions: the phase changes since the previous record (usually none).
+    transitions: the phase changes since the previous record (usually none); paused: the
+    session is paused (`Session.pause`: session time stands still, the arms hold).
     """
 
     t: float
@@ -111,6 +112,7 @@ class Tick(NamedTuple):
     notes: tuple[str, ...] = ()
     truth: GroundTruth | None = None
     transitions: tuple[Transition, ...] = ()
+    paused: bool = False
 
     @property
     def active_arm(self) -> str:

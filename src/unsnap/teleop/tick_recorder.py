@@ -66,11 +66,13 @@ def tick_sample(tick: Tick) -> dict[str, Any]:
 class TickRecorder:
     """A session subscriber that records a sample of every Tick the `recorder` is due for
     (at most one per its period of session time; the final record an ended session
-    publishes again at the same time is not recorded twice)."""
+    publishes again at the same time is not recorded twice). A paused session's Ticks are
+    not recorded (session time stands still; the record repeats the last tick's): the
+    first tick after the resume is."""
 
     def __init__(self, recorder: EpisodeRecorder):
         self.recorder = recorder
 
     def __call__(self, tick: Tick) -> None:
-        if self.recorder.due(tick.t):
+        if not tick.paused and self.recorder.due(tick.t):
             self.recorder.record(tick.t, tick_sample(tick))

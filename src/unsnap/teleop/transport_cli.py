@@ -117,7 +117,7 @@ def operator(
         typer.Option(
             "--viewer",
             help="Serve the browser viewer of the controller's session on --port, drawn "
-            "from the Ticks it sends (<= 30 Hz, about 90 kB/s).",
+            "from the Ticks it sends (<= 30 Hz, about 105 kB/s).",
         ),
     ] = False,
     port: Annotated[int, typer.Option(min=1, max=65535, help="Viewer port (loopback).")] = 8080,
@@ -148,7 +148,10 @@ def operator(
     the session ends. With --viewer the station also serves the browser viewer: the
     controller's arms, parts, grasp candidates and release arrows, from the Tick records
     the controller publishes (give the controller's --assembly here too); its E-STOP stops the
-    controller's session (every arm holds).
+    controller's session (every arm holds), its Pause / Resume hold the controller's session
+    (session time stops, the arms keep being commanded where they are) and its impedance
+    sliders set the pulling arm's admittance within the tested range (where the controller's
+    method lets the operator tune it; the changes are in the controller's report).
 
     With no endpoint given it connects to tcp/127.0.0.1:7447 (a controller on this machine).
 
@@ -190,6 +193,7 @@ def operator(
             on_ready=lambda url: err.print(f"viewer: {url}"),
             mounts=mounts,
             estop=True,
+            controls=True,
         ).start()
         if wait_viewer > 0:
             err.print(f"waiting up to {wait_viewer:g} s for a browser on the viewer")
@@ -359,6 +363,7 @@ def controller(
     from unsnap.assembly.builtin import load_assembly_or_builtin
     from unsnap.teleop.transport.bus import ZenohBus
     from unsnap.teleop.transport.config import FreshnessConfig
+    from unsnap.teleop.transport.control import ControlListener
     from unsnap.teleop.transport.errors import PeerUnreachableError
     from unsnap.teleop.transport.estop import EStopListener
     from unsnap.teleop.transport.remote_operator import RemoteOperator
@@ -413,20 +418,27 @@ def controller(
             # The hardware's session time is the wall clock's: it starts with the operator
             # (the simulator's stands still while the first tick waits).
             err.print(f"controller (seed {seed}) {link.describe()}; waiting for the operator")
+            session.start_clock()  # the view sent meanwhile says t = 0
             remote.await_operator(session.view(), wait_operator)
             session.start_clock()
+        c = session.config
+        tunable = c.hybrid and not c.autotune  # the impedance tuner sets the gains itself
+        control = ControlListener(bus, link.namespace, session, tunable=tunable)
         ticks = session.subscribe(
             TickFeed(
                 bus,
                 link.namespace,
                 mounts=session.backend.mounts,
-                force_limit=session.config.monitors.mount_force_limit,
-                torque_limit=session.config.monitors.mount_torque_limit,
+                force_limit=c.monitors.mount_force_limit,
+                torque_limit=c.monitors.mount_torque_limit,
                 rate=tick_rate,
+                controls=control.controls,
+                tuned_arm=c.disassembly_arm if tunable else None,
             )
         )
         session.subscribe(_LinkWatch(session, remote, lost_timeout, err))
         session.subscribe(EStopListener(bus, link.namespace, session))
+        session.subscribe(control)
         if hw is None:
             err.print(f"controller (seed {seed}) {link.describe()}; waiting for the operator")
         result = session.run()
@@ -446,7 +458,12 @@ def controller(
             hw.disconnect()
     bus.close()
     link_report = {**remote.report(), "tick_feed": ticks.report()}
-    report: dict[str, Any] = {**result.summary(), "notes": result.notes, "link": link_report}
+    report: dict[str, Any] = {
+        **result.summary(),
+        "notes": result.notes,
+        "link": link_report,
+        "impedance_changes": [ch.as_dict() for ch in control.changes],
+    }
     if record is not None and session.recorder is not None:
         meta = {**session.record_meta(), **report}
         report["episode"] = str(session.recorder.save(record, meta))

@@ -13,8 +13,11 @@ from unsnap.teleop.phases import Phase
 
 @dataclass(frozen=True)
 class Arrow:
-    """A disassembly arrow as drawn: from `start` (3,) [m] along unit `direction` (3,) for
-    `length` [m]; a diagonal release is two arrows, the second starting at the first's tip."""
+    """A disassembly arrow as the session shows and follows it: from `start` (3,) [m] along
+    unit `direction` (3,) for `length` [m]; a diagonal release is two arrows, the second
+    starting at the first's tip. `vector` gives it the shape of the affordance's own arrow
+    (`affordance.directions.Arrow`: start, vector), so every view draws both through one
+    builder and one length rule (`viz.sources.direction_view`)."""
 
     start: F64
     direction: F64
@@ -23,6 +26,11 @@ class Arrow:
     @property
     def tip(self) -> F64:
         return self.start + self.length * self.direction
+
+    @property
+    def vector(self) -> F64:
+        """(3,) direction times length [m]."""
+        return self.direction * self.length
 
 
 @dataclass(frozen=True)

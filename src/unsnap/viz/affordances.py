@@ -13,7 +13,7 @@ Ghosts are built from the Hand-E's collision boxes at each candidate's jaw openi
 
 from __future__ import annotations
 
-from collections.abc import Callable, Sequence
+from collections.abc import Callable, Mapping, Sequence
 
 import numpy as np
 
@@ -168,12 +168,17 @@ def label_text(d: DirectionView) -> str:
     return f"{d.peak_force:.0f} N" if np.isfinite(d.peak_force) else "?"
 
 
-def direction_key(d: DirectionView) -> tuple[object, ...]:
-    return (d.mate, d.part, d.kind, d.origin.tobytes(), d.steps.tobytes(), d.peak_force)
+RELEASED_LABEL = "released"
+
+
+def direction_key(d: DirectionView, released: bool = False) -> tuple[object, ...]:
+    return (d.mate, d.part, d.kind, d.origin.tobytes(), d.steps.tobytes(), d.peak_force, released)
 
 
 class DirectionLayer:
-    """Disassembly arrows at the mates, grouped by part and following the part's pose."""
+    """Disassembly arrows at the mates, grouped by part and following the part's pose. The
+    one rule for a released snap-fit, in every view: an arrow whose mates are all released
+    (`DirectionView.released`) is drawn in the released hooks' grey, labelled "released"."""
 
     def __init__(self, scene: SceneBackend) -> None:
         self.scene = scene
@@ -185,17 +190,18 @@ class DirectionLayer:
     def group(part: str) -> str:
         return f"{DIRECTIONS}/{node_name(part)}"
 
-    def _build(self, part: str, dirs: list[DirectionView]) -> None:
+    def _build(self, part: str, dirs: list[DirectionView], released: list[bool]) -> None:
         g = self.group(part)
         self.scene.remove(g)
         self.scene.add_frame(g)
         segs, colors = [], []
-        for d in dirs:
+        for d, off in zip(dirs, released, strict=True):
             color = style.HORIZONTAL if d.kind == "horizontal" else style.DIAGONAL
             s = d.segments()
             segs.append(s)
-            colors.extend([color] * len(s))
-            self.scene.add_label(f"{g}/{node_name(d.mate)}", label_text(d), position=s[-1, 1])
+            colors.extend([style.HOOK_RELEASED if off else color] * len(s))
+            text = RELEASED_LABEL if off else label_text(d)
+            self.scene.add_label(f"{g}/{node_name(d.mate)}", text, position=s[-1, 1])
         self.scene.add_arrows(
             f"{g}/arrows",
             np.concatenate(segs, axis=0),
@@ -205,14 +211,21 @@ class DirectionLayer:
             head_length=style.ARROW_HEAD_LENGTH,
         )
 
-    def update(self, directions: Sequence[DirectionView], part_pose: PartPose) -> None:
+    def update(
+        self,
+        directions: Sequence[DirectionView],
+        part_pose: PartPose,
+        hooks_engaged: Mapping[str, bool] | None = None,
+    ) -> None:
+        engaged = hooks_engaged or {}
         by_part: dict[str, list[DirectionView]] = {}
         for d in directions:
             by_part.setdefault(d.part, []).append(d)
         for part, dirs in by_part.items():
-            key = tuple(direction_key(d) for d in dirs)
+            released = [d.released(engaged) for d in dirs]
+            key = tuple(direction_key(d, r) for d, r in zip(dirs, released, strict=True))
             if self._keys.get(part) != key:
-                self._build(part, dirs)
+                self._build(part, dirs, released)
                 self._keys[part] = key
                 self._poses.forget(self.group(part))
             self._poses.send(self.group(part), *(part_pose(part) or _IDENTITY))

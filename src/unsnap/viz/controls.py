@@ -10,47 +10,16 @@ the driver behind the page handles (a control that cannot work is not shown).
 
 from __future__ import annotations
 
-import math
 import queue
 import threading
 import time
 from collections.abc import Callable, Sequence
 from dataclasses import dataclass, field, replace
+from typing import Any
 
-from unsnap.control.defaults import DEFAULT_DAMPING_RATIO, DEFAULT_MASS, DEFAULT_STIFFNESS
-from unsnap.errors import check_range
+from unsnap.teleop.impedance import IMPEDANCE_RANGE, ImpedanceParams
+from unsnap.teleop.impedance import clamp_impedance as clamp_impedance  # re-exported
 from unsnap.viz.backend import GuiBackend
-
-
-@dataclass(frozen=True)
-class ImpedanceParams:
-    """Admittance parameters per translational axis and for rotation.
-
-    mass [kg], stiffness [N/m], damping_ratio [-]; rot_inertia [kg m^2], rot_stiffness
-    [N m/rad], rot_damping_ratio [-]. Defaults: the controller's (`control.defaults`).
-    """
-
-    mass: float = DEFAULT_MASS[0]
-    stiffness: float = DEFAULT_STIFFNESS[0]
-    damping_ratio: float = DEFAULT_DAMPING_RATIO
-    rot_inertia: float = DEFAULT_MASS[1]
-    rot_stiffness: float = DEFAULT_STIFFNESS[1]
-    rot_damping_ratio: float = DEFAULT_DAMPING_RATIO
-
-    def __post_init__(self) -> None:
-        for name in ("mass", "stiffness", "damping_ratio", "rot_inertia", "rot_stiffness"):
-            check_range(getattr(self, name), field=name, low=0.0, low_inclusive=False)
-        check_range(self.rot_damping_ratio, field="rot_damping_ratio", low=0.0, low_inclusive=False)
-
-    @property
-    def damping(self) -> float:
-        """D = 2 zeta sqrt(K M) [N s/m]."""
-        return 2.0 * self.damping_ratio * math.sqrt(self.stiffness * self.mass)
-
-    @property
-    def rot_damping(self) -> float:
-        """Rotational D [N m s/rad]."""
-        return 2.0 * self.rot_damping_ratio * math.sqrt(self.rot_stiffness * self.rot_inertia)
 
 
 @dataclass(frozen=True)
@@ -109,6 +78,14 @@ def ended_text(result: str, *, can_reset: bool) -> str:
     )
 
 
+def gains_note(arm: str, M: Any, D: Any, K: Any) -> str:
+    """What the sliders' note says `arm`'s admittance runs (gains (6,) each)."""
+    return (
+        f"{arm} arm runs K {K[0]:.0f} N/m, D {D[0]:.0f} N s/m, M {M[0]:.1f} kg; "
+        f"rot K {K[3]:.1f}, D {D[3]:.1f}, M {M[3]:.2f}"
+    )
+
+
 class CommandQueue:
     """Commands from the operator, first in first out, safe from any thread.
 
@@ -150,20 +127,6 @@ class CommandQueue:
         self._subscribers.append(fn)
 
 
-# The range an operator may set, per parameter: (low, high). Translation: the range
-# tests/control/test_closed_loop_stability.py documents as stable in the closed loop with
-# the production safety limits (K 1000-5000 N/m, zeta 0.7-3, M 3-30 kg). Rotation: that
-# test found no boundary down to 0.001 kg m^2 at zeta 0.7 and 1; the bounds here keep
-# within a factor 10 of the default rotational inertia and 4 of its stiffness.
-IMPEDANCE_RANGE: dict[str, tuple[float, float]] = {
-    "mass": (3.0, 30.0),
-    "stiffness": (1000.0, 5000.0),
-    "damping_ratio": (0.7, 3.0),
-    "rot_inertia": (0.1, 5.0),
-    "rot_stiffness": (12.5, 200.0),
-    "rot_damping_ratio": (0.7, 3.0),
-}
-
 # Sliders: (key, label, low, high, step); low/high are IMPEDANCE_RANGE's.
 IMPEDANCE_SLIDERS: tuple[tuple[str, str, float, float, float], ...] = tuple(
     (key, label, *IMPEDANCE_RANGE[key], step)
@@ -176,20 +139,6 @@ IMPEDANCE_SLIDERS: tuple[tuple[str, str, float, float, float], ...] = tuple(
         ("rot_damping_ratio", "ζ rot", 0.05),
     )
 )
-
-
-def clamp_impedance(params: ImpedanceParams) -> tuple[ImpedanceParams, tuple[str, ...]]:
-    """`params` with every value outside `IMPEDANCE_RANGE` moved to the nearest bound, and
-    one note per value moved (what was asked, what is applied instead)."""
-    notes = []
-    out = {}
-    for key, (low, high) in IMPEDANCE_RANGE.items():
-        v = float(getattr(params, key))
-        c = min(high, max(low, v))
-        if c != v:
-            notes.append(f"{key} {v:g} is outside {low:g}-{high:g}: {c:g} applied instead")
-        out[key] = c
-    return ImpedanceParams(**out), tuple(notes)
 
 
 class Controls:

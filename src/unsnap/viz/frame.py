@@ -172,7 +172,9 @@ class DirectionView:
 
     origin: (3,) start of the first arrow [m]. steps: (k, 3) arrow vectors [m] (direction
     times drawn length): k = 1 for a horizontal release, k = 2 for a diagonal one, the second
-    arrow starting at the first's tip. peak_force: the release's peak force [N].
+    arrow starting at the first's tip. peak_force: the release's peak force [N]. mates: the
+    snap-fit mates whose release it shows (empty: its own `mate`); once every one of them is
+    released (the frame's `hooks_engaged`) it is drawn released (`released`), in every view.
     """
 
     mate: str
@@ -181,6 +183,12 @@ class DirectionView:
     steps: F64
     kind: DirectionKind
     peak_force: float = float("nan")
+    mates: tuple[str, ...] = ()
+
+    def released(self, hooks_engaged: Mapping[str, bool]) -> bool:
+        """Whether every mate it shows is released in `hooks_engaged` (a mate it does not
+        name counts as engaged)."""
+        return all(hooks_engaged.get(m, True) is False for m in self.mates or (self.mate,))
 
     def __post_init__(self) -> None:
         object.__setattr__(self, "origin", _array(self.origin, (3,), "origin"))

@@ -11,9 +11,15 @@ scene the controller's own viewer shows (DESIGN §1).
 The viewer's model is built from `assembly` and the arms' mounts (`scene_model.cell_model`):
 those the station is given (the simulated cell's, or a cell file's), at once, so a page can
 be open before the session starts; else those the first TICK names. A TICK from arms that
-stand elsewhere is drawn with a warning that says so. The page shows no session controls
-but E-STOP (with `estop=True`): it sends an ESTOP message (teleop/transport/estop.py) that
-the controller acts on; the others act in the controller's process and are not shown.
+stand elsewhere is drawn with a warning that says so.
+
+Controls: E-STOP (with `estop=True`) sends an ESTOP message (teleop/transport/estop.py);
+with `controls=True` the page also shows the controls the controller's TICKs say it handles
+from the station (Pause / Resume; the impedance sliders, which start at the tuned arm's
+gains as the TICKs give them and follow what runs), and each change sends the state the
+operator asks for as a CONTROL message (teleop/transport/control.py). Reset and Active
+arm are never shown: the controller's run ends with its session, and its phase decides
+the arm.
 """
 
 from __future__ import annotations
@@ -26,15 +32,23 @@ from typing import Any
 import numpy as np
 
 from unsnap.robots.cell import ArmMount
+from unsnap.teleop.impedance import ImpedanceParams
 from unsnap.teleop.session_config import MonitorConfig
 from unsnap.teleop.transport.bus import Bus
 from unsnap.teleop.transport.channels import Inbox, Outbox, Received
-from unsnap.teleop.transport.config import TOPIC_AFFORDANCES, TOPIC_ESTOP, TOPIC_TICK, topic_key
+from unsnap.teleop.transport.config import (
+    TOPIC_AFFORDANCES,
+    TOPIC_CONTROL,
+    TOPIC_ESTOP,
+    TOPIC_TICK,
+    topic_key,
+)
+from unsnap.teleop.transport.control import CONTROL, ControlRequest
 from unsnap.teleop.transport.estop import ESTOP, EStopRequest
 from unsnap.teleop.transport.messages import AFFORDANCES, Affordances
 from unsnap.teleop.transport.tick_feed import TICK, RemoteTick
 from unsnap.viz.controls import ESTOP as ESTOP_CONTROL
-from unsnap.viz.controls import EStop
+from unsnap.viz.controls import IMPEDANCE, PAUSE, EStop, Pause, SetImpedance, Start, gains_note
 from unsnap.viz.tick_frames import TickFrames
 
 POLL_S = 0.1  # [s] how long the drawing thread waits for a TICK before looking again
@@ -62,7 +76,9 @@ class RemoteViewer:
     built-in unit); port / host / headless / rate_hz: as `Viewer`'s; on_ready(url): called
     once the viewer is up (the CLI prints the address); mounts: where the arms stand (None:
     build the viewer at the first TICK, from its mounts); estop: show E-STOP, which sends
-    an ESTOP message to the controller (`estops_sent` counts them)."""
+    an ESTOP message to the controller (`estops_sent` counts them); controls: show the
+    controls the controller offers (see the module docstring; `controls_sent` counts the
+    CONTROL messages)."""
 
     def __init__(
         self,
@@ -77,6 +93,7 @@ class RemoteViewer:
         on_ready: Callable[[str | None], None] | None = None,
         mounts: Sequence[ArmMount] | None = None,
         estop: bool = False,
+        controls: bool = False,
     ):
         self.assembly = assembly
         self.ticks: Inbox[RemoteTick] = Inbox(bus, topic_key(namespace, TOPIC_TICK), TICK)
@@ -87,6 +104,13 @@ class RemoteViewer:
             Outbox(bus, topic_key(namespace, TOPIC_ESTOP), ESTOP) if estop else None
         )
         self.estops_sent = 0
+        self._control: Outbox[ControlRequest] | None = (
+            Outbox(bus, topic_key(namespace, TOPIC_CONTROL), CONTROL) if controls else None
+        )
+        self.controls_sent = 0
+        self.asked = ControlRequest(0.0)  # what the operator asks for, as last sent
+        self._groups: tuple[str, ...] = ()  # the control groups shown
+        self._gains_shown: Any = None
         self._viewer_kw = dict(port=port, host=host, headless=headless, rate_hz=rate_hz)
         self.on_ready = on_ready
         self.viewer: Any = None
@@ -126,7 +150,8 @@ class RemoteViewer:
             title="unsnap operator",
             **self._viewer_kw,  # type: ignore[arg-type]
         )
-        self.viewer.controls.show((ESTOP_CONTROL,) if self._estop is not None else ())
+        self._groups = ("unset",)  # so the first call shows what it gives
+        self._show_controls(())
         self.viewer.commands.subscribe(self._on_command)
         self.mounts = mounts
         self.frames = TickFrames(
@@ -165,6 +190,7 @@ class RemoteViewer:
                 "(give the operator the controller's --cell): the arms are drawn off",
             )
         tick = remote.tick
+        self._show_controls(remote.controls, remote)
         cands, arrows = self._shown(tick.view.active_arm)
         frame = self.frames.frame(tick, candidates=cands, arrows=arrows)
         if self._mount_note:
@@ -173,15 +199,53 @@ class RemoteViewer:
         self.drawn += 1
         return True
 
+    def _show_controls(self, offered: Sequence[str], remote: RemoteTick | None = None) -> None:
+        """Show E-STOP (if asked) and what the controller offers; the sliders at the tuned
+        arm's gains whenever they change."""
+        groups: tuple[str, ...] = (ESTOP_CONTROL,) if self._estop is not None else ()
+        if self._control is not None:
+            tuned = None if remote is None else remote.tuned_arm
+            groups += tuple(
+                g for g in (PAUSE, IMPEDANCE) if g in offered and (g != IMPEDANCE or tuned)
+            )
+        if groups != self._groups:
+            self.viewer.controls.show(groups)
+            self._groups, self._gains_shown = groups, None
+        if IMPEDANCE in groups and remote is not None and remote.tuned_arm is not None:
+            gains = remote.tick.arms[remote.tuned_arm].gains
+            key = None if gains is None else tuple(float(g[i]) for g in gains for i in (0, 3))
+            if gains is not None and key != self._gains_shown:
+                self._gains_shown = key
+                self.viewer.controls.show_impedance(
+                    ImpedanceParams.from_gains(*gains), gains_note(remote.tuned_arm, *gains)
+                )
+
     def _on_command(self, cmd: Any) -> None:
         """In the page's callback: an E-STOP goes to the controller at once (three times: a
-        reconnecting link may miss one; the controller acts on the first)."""
-        if not isinstance(cmd, EStop) or self._estop is None or self.estops_sent:
-            return
+        reconnecting link may miss one; the controller acts on the first); Pause, Resume
+        and a slider send the state the operator now asks for."""
         t = self.last.tick.t if self.last is not None else 0.0
-        for _ in range(3):
-            self._estop.send(EStopRequest(t))
-            self.estops_sent += 1
+        if isinstance(cmd, EStop):
+            if self._estop is None or self.estops_sent:
+                return
+            for _ in range(3):
+                self._estop.send(EStopRequest(t))
+                self.estops_sent += 1
+            return
+        if self._control is None:
+            return
+        a = self.asked
+        if isinstance(cmd, Pause) and PAUSE in self._groups:
+            a = replace(a, paused=True)
+        elif isinstance(cmd, Start) and PAUSE in self._groups:
+            a = replace(a, paused=False)
+        elif isinstance(cmd, SetImpedance) and IMPEDANCE in self._groups:
+            a = replace(a, impedance=cmd.params)
+        else:
+            return
+        self.asked = replace(a, t=t)
+        self._control.send(self.asked)
+        self.controls_sent += 1
 
     def _shown(self, arm: str) -> tuple[tuple[Any, ...], tuple[Any, ...]]:
         """The candidates and arrows of the newest AFFORDANCES for `arm`; the same tuples

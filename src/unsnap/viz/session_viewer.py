@@ -13,11 +13,15 @@ is not drawn: the hooks show released once the session has seen the part come of
 Controls, each handled by `SessionViewer.handle` (what a click ends in) in the session's
 thread, at the end of a tick:
 - E-STOP: the session's e-stop (every arm holds, the session fails as "operator e-stop").
-- Pause / Resume (`pausable`): the session thread waits inside the tick's callback, so the
-  simulation is not stepped at all while paused: session time stops and the arms stand
-  exactly where they were (stepping it with the arms holding would still let contacts and
-  the gripped part settle, and the monitors' clocks run). Only for a driver that ticks as
-  fast as it can (`unsnap demo`); a driver paced by the wall clock would catch up after it.
+- Pause / Resume (`pausable`): for a driver that ticks as fast as it can (`unsnap demo`),
+  the session thread waits inside the tick's callback, so the simulation is not stepped at
+  all while paused: session time stops and the arms stand exactly where they were
+  (stepping it with the arms holding would still let contacts and the gripped part settle,
+  and the monitors' clocks run). With `holds` (a driver paced by the wall clock, `unsnap
+  teleop`, the simulated cell or the hardware): `Session.pause` / `resume`, the session
+  goes on ticking with session time stopped and every arm commanded to hold (the hardware
+  keeps being commanded; nothing jumps), and on Resume the hand is re-anchored where the
+  arm holds.
 - Reset (`rebuild`): the session ends and `run` starts the one `rebuild()` returns.
 - Impedance sliders (`tunable`): the pulling arm's admittance K, D, M, clamped to
   `controls.IMPEDANCE_RANGE` (a note says what was asked and what runs); each change is
@@ -28,14 +32,14 @@ thread, at the end of a tick:
 
 from __future__ import annotations
 
-import math
 import time
 from collections.abc import Callable
-from dataclasses import dataclass, replace
+from dataclasses import replace
 from typing import Any
 
 import numpy as np
 
+from unsnap.teleop.impedance import ImpedanceChange, ImpedanceParams, apply_impedance
 from unsnap.teleop.phases import Failure
 from unsnap.teleop.result import SessionResult
 from unsnap.teleop.session import Session
@@ -47,13 +51,12 @@ from unsnap.viz.controls import (
     RESET,
     Command,
     EStop,
-    ImpedanceParams,
     Pause,
     Reset,
     SetImpedance,
     Start,
     SwitchArm,
-    clamp_impedance,
+    gains_note,
 )
 from unsnap.viz.frame import ViewerFrame
 from unsnap.viz.tick_frames import TickFrames
@@ -62,41 +65,11 @@ RESET_NOTE = "reset by the operator"
 PAUSE_POLL_S = 0.05  # [s] how often a paused session looks for the next command
 
 
-@dataclass(frozen=True)
-class ImpedanceChange:
-    """One operator change of the admittance: session time t [s], the arm, and the gains
-    applied per axis (x, y, z, rx, ry, rz): mass [kg, kg m^2], damping [N s/m, N m s/rad],
-    stiffness [N/m, N m/rad]."""
-
-    t: float
-    arm: str
-    mass: tuple[float, ...]
-    damping: tuple[float, ...]
-    stiffness: tuple[float, ...]
-
-    def as_dict(self) -> dict[str, Any]:
-        return {
-            "t": self.t,
-            "arm": self.arm,
-            "mass": list(self.mass),
-            "damping": list(self.damping),
-            "stiffness": list(self.stiffness),
-        }
-
-
-def gains_of(p: ImpedanceParams) -> tuple[tuple[float, ...], tuple[float, ...], tuple[float, ...]]:
-    """(mass, damping, stiffness), 6 values each, of `p` (the same values on x, y, z)."""
-    return (
-        (p.mass,) * 3 + (p.rot_inertia,) * 3,
-        (p.damping,) * 3 + (p.rot_damping,) * 3,
-        (p.stiffness,) * 3 + (p.rot_stiffness,) * 3,
-    )
-
-
 class SessionViewer:
     """Draw `session` in `viewer` (a `unsnap.viz.viewer.Viewer`); call `attach()` once.
 
-    pausable: show and handle Pause / Resume (see the module docstring); rebuild: show
+    pausable: show and handle Pause / Resume (see the module docstring; holds: through
+    `Session.pause`, for a driver paced by the wall clock); rebuild: show
     Reset, which ends this session and makes `run` go on with `rebuild()`; tunable: show
     the impedance sliders (default: when the pulling arm is compliant, HYBRID, with gains
     the operator sets, not the impedance tuner's).
@@ -108,11 +81,13 @@ class SessionViewer:
         viewer: Any,
         *,
         pausable: bool = False,
+        holds: bool = False,
         rebuild: Callable[[], Session] | None = None,
         tunable: bool | None = None,
     ):
         self.viewer = viewer
         self.pausable = pausable
+        self.holds = holds
         self.rebuild = rebuild
         self.paused = False
         self.reset_requested = False
@@ -162,23 +137,10 @@ class SessionViewer:
 
     def running_impedance(self) -> ImpedanceParams:
         """The pulling arm's admittance now, as slider values (x and rx axes)."""
-        M, D, K = self._gains()
-        return ImpedanceParams(
-            mass=float(M[0]),
-            stiffness=float(K[0]),
-            damping_ratio=float(D[0] / (2.0 * math.sqrt(K[0] * M[0]))),
-            rot_inertia=float(M[3]),
-            rot_stiffness=float(K[3]),
-            rot_damping_ratio=float(D[3] / (2.0 * math.sqrt(K[3] * M[3]))),
-        )
+        return ImpedanceParams.from_gains(*self._gains())
 
     def _gains_note(self, gains: tuple[Any, Any, Any] | None = None) -> str:
-        arm = self.session.config.disassembly_arm
-        M, D, K = gains if gains is not None else self._gains()
-        return (
-            f"{arm} arm runs K {K[0]:.0f} N/m, D {D[0]:.0f} N s/m, M {M[0]:.1f} kg; "
-            f"rot K {K[3]:.1f}, D {D[3]:.1f}, M {M[3]:.2f}"
-        )
+        return gains_note(self.session.config.disassembly_arm, *(gains or self._gains()))
 
     # ------------------------------------------------------------ commands
 
@@ -189,9 +151,13 @@ class SessionViewer:
             s.estop()
             self.paused = False  # the next tick ends the session
         elif isinstance(cmd, Pause):
-            self.paused = self.pausable and not s.phase.terminal
+            if self.pausable and self.holds:
+                s.pause()
+            else:
+                self.paused = self.pausable and not s.phase.terminal
         elif isinstance(cmd, Start):
             self.paused = False
+            s.resume()
         elif isinstance(cmd, Reset):
             if self.rebuild is not None:
                 self.reset_requested = True
@@ -207,21 +173,16 @@ class SessionViewer:
     def set_impedance(self, params: ImpedanceParams) -> ImpedanceChange:
         """Give the pulling arm's admittance the gains of `params` (clamped to the range the
         sliders offer), move the sliders to what runs, and keep the change."""
-        s = self.session
-        arm = s.config.disassembly_arm
-        applied, notes = clamp_impedance(params)
-        M, D, K = gains_of(applied)
-        s.set_admittance(arm, M, D, K)
-        t = self._tick.t if self._tick is not None else 0.0
-        change = ImpedanceChange(t=t, arm=arm, mass=M, damping=D, stiffness=K)
+        change = apply_impedance(self.session, params)
         self.impedance_changes.append(change)
+        t, arm, (M, D, K) = change.t, change.arm, (change.mass, change.damping, change.stiffness)
         self._notes = [
             f"t={t:.2f}s {arm}: K {K[0]:.0f} N/m, D {D[0]:.0f} N s/m, M {M[0]:.1f} kg set"
         ]
         note = self._gains_note((np.array(M), np.array(D), np.array(K)))
-        if notes:
-            note = "⚠ " + "; ".join(notes) + "  \n" + note
-        self.viewer.controls.show_impedance(applied, note)
+        if change.notes:
+            note = "⚠ " + "; ".join(change.notes) + "  \n" + note
+        self.viewer.controls.show_impedance(change.applied, note)
         return change
 
     def _on_tick(self, tick: Tick) -> None:
@@ -256,14 +217,16 @@ class SessionViewer:
         *,
         linger: float = 0.0,
         on_end: Callable[[Session, SessionResult], None] | None = None,
+        drive: Callable[[Session], SessionResult] | None = None,
     ) -> tuple[Session, SessionResult]:
-        """Run the session to its end; a Reset (before the end, or within `linger` [s] of
-        wall time after it) goes on with a new session. `on_end(session, result)` is called
-        when a session ends by itself, before the linger. Returns the last session and its
-        result (wall time without the pauses)."""
+        """Run the session to its end (`drive(session)`, default `Session.run`: a driver that
+        ticks it until it ends); a Reset (before the end, or within `linger` [s] of wall
+        time after it) goes on with a new session. `on_end(session, result)` is called when
+        a session ends by itself, before the linger. Returns the last session and its
+        result (wall time without the waits of a demo's pause)."""
         while True:
             paused0 = self.paused_seconds
-            result = self.session.run()
+            result = self.session.run() if drive is None else drive(self.session)
             result = replace(
                 result, wall_time=max(result.wall_time - (self.paused_seconds - paused0), 0.0)
             )

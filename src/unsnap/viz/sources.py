@@ -67,6 +67,7 @@ def direction_view(
     T_world_part: np.ndarray | None = None,
     min_length: float = ARROW_MIN_LENGTH,
     max_length: float = ARROW_MAX_LENGTH,
+    mates: tuple[str, ...] = (),
 ) -> DirectionView:
     """A `DirectionView` from world-frame arrows (objects with `start` (3,) and `vector`
     (3,) [m]); with `T_world_part` (4, 4) it is expressed in the part frame so it follows the
@@ -85,6 +86,7 @@ def direction_view(
         steps=display_steps(vecs, min_length=min_length, max_length=max_length),
         kind="diagonal" if kind == "diagonal" else "horizontal",
         peak_force=float(peak_force),
+        mates=mates,
     )
 
 
@@ -115,6 +117,7 @@ def directions_from_report(
                 arrows=d.arrows,
                 peak_force=float(d.peak_force),
                 T_world_part=T_world_part,
+                mates=tuple(str(md.mate) for md in report.mates),
             )
         )
     return tuple(out)

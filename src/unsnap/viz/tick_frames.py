@@ -26,10 +26,13 @@ from unsnap.viz.frame import (
     HandView,
     ViewerFrame,
 )
-from unsnap.viz.sources import display_steps
+from unsnap.viz.sources import direction_view
 
-# Session notes that are information, not warnings.
-INFO_NOTE = re.compile(r"candidates reachable$")
+# Session notes that are information, not warnings: reachability counts, and what the
+# operator station's controls did (teleop/transport/control.py).
+INFO_NOTE = re.compile(
+    r"candidates reachable$|(paused|resumed|impedance) from the operator station"
+)
 GHOST_OPENING = 0.01  # [m] jaw opening a ghost is drawn at when the candidate has none
 WORLD = "world"  # the part name of scene content given in the world frame
 T_TCP_FLANGE = transform_inverse(HANDE.T_flange_tcp())
@@ -58,19 +61,21 @@ def candidates_view(candidates: tuple[Candidate, ...], arm: str) -> GraspCandida
     return GraspCandidates(WORLD, T, opening, quality, arm=arm)
 
 
-def arrows_view(arrows: tuple[Arrow, ...], part: str, peak_force: float) -> DirectionView:
+def arrows_view(
+    arrows: tuple[Arrow, ...], part: str, peak_force: float, mates: tuple[str, ...] = ()
+) -> DirectionView:
     """The operator view's disassembly arrows (world frame, chained) as one direction,
     drawn by the one length rule of every view (`viz.sources.display_steps`, as
     `unsnap view` draws the affordance's arrows): the arrows the session follows keep
-    their own lengths."""
-    steps = display_steps([a.direction * a.length for a in arrows[:2]])
-    return DirectionView(
+    their own lengths. mates: the hooks they release (drawn released once all are)."""
+    shown = tuple(a for a in arrows[:2] if a.length > 1e-12)
+    return direction_view(
         mate=f"{part} pull",
-        part=WORLD,
-        origin=arrows[0].start,
-        steps=steps,
-        kind="diagonal" if len(steps) >= 2 else "horizontal",
-        peak_force=float(peak_force),
+        part=part,
+        kind="diagonal" if len(shown) >= 2 else "horizontal",
+        arrows=shown,
+        peak_force=peak_force,
+        mates=mates,
     )
 
 
@@ -119,7 +124,8 @@ class TickFrames:
         notes: tuple[str, ...] = (),
         ended: bool = True,
     ) -> ViewerFrame:
-        """The frame of `tick`; candidates / arrows: the operator view's when None; notes:
+        """The frame of `tick`; candidates / arrows: the operator view's when None; paused:
+        shown paused also when the tick is not (a demo's pause waits before the next); notes:
         more information lines for the HUD; ended: show the result once the tick is
         terminal (False while a Reset replaces the session)."""
         arms = tuple(
@@ -160,7 +166,7 @@ class TickFrames:
         if shown_arrows:
             last_arrows, d = self._arrows
             if last_arrows is not shown_arrows or d is None:
-                d = arrows_view(shown_arrows, self.target_part, tick.release_force)
+                d = arrows_view(shown_arrows, self.target_part, tick.release_force, self.hooks)
                 self._arrows = (shown_arrows, d)
             directions = (d,)
         hooks: dict[str, bool] = {}
@@ -187,6 +193,6 @@ class TickFrames:
             hooks_engaged=hooks,
             warnings=warnings,
             notes=info,
-            paused=paused,
+            paused=paused or tick.paused,
             result=result_line(tick, self.target_part) if ended else None,
         )

@@ -194,7 +194,7 @@ class Viewer:
         self.object.update(bodies, frame.hooks_engaged)
         pose = self.object.part_pose
         self.grasps.update(frame.grasps, pose)
-        self.directions.update(frame.directions, pose)
+        self.directions.update(frame.directions, pose, frame.hooks_engaged)
         self.operator.update(frame.hand, frame.camera, now)
         self.hud.update(frame)
         self.controls.show_active_arm(frame.active_arm)

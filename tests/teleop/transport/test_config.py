@@ -84,7 +84,7 @@ def test_the_controllers_credentials_become_usrpwd_and_a_default_deny_acl(tmp_pa
         "permission": "allow",
         "flows": ["ingress"],
         "messages": ["put"],
-        "key_exprs": ["unsnap/cell0/hand", "unsnap/cell0/estop"],
+        "key_exprs": ["unsnap/cell0/hand", "unsnap/cell0/estop", "unsnap/cell0/control"],
     }
     pol = {tuple(p["rules"]): p["subjects"] for p in acl["policies"]}
     assert pol[("operator-commands",)] == ["operators"]

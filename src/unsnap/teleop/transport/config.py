@@ -36,6 +36,7 @@ TOPIC_PHASE = "phase"  # controller -> viewers: PhaseStatus
 TOPIC_AFFORDANCES = "affordances"  # controller -> viewers: Affordances
 TOPIC_TICK = "tick"  # controller -> viewers: the session's Ticks, decimated (tick_feed.py)
 TOPIC_ESTOP = "estop"  # operator -> controller: the station page's E-STOP (estop.py)
+TOPIC_CONTROL = "control"  # operator -> controller: the page's pause and impedance (control.py)
 
 
 def topic_key(namespace: str, topic: str) -> str:

@@ -120,8 +120,8 @@ class LinkAuth:
 def command_acl(namespace: str, operators: tuple[str, ...]) -> dict[str, Any]:
     """The controller's access control: by default nothing passes; any authenticated peer
     may declare subscribers and receive what is published under `namespace`; only
-    `operators` may put on `<namespace>/hand` and `<namespace>/estop` (the station page's
-    E-STOP). (An explicit deny would beat any allow in
+    `operators` may put on `<namespace>/hand`, `<namespace>/estop` and `<namespace>/control`
+    (the station page's E-STOP, pause and impedance). (An explicit deny would beat any allow in
     zenoh, so the rule is written as a default deny with allows.)"""
     ns = namespace
     return {
@@ -133,7 +133,7 @@ def command_acl(namespace: str, operators: tuple[str, ...]) -> dict[str, Any]:
                 "permission": "allow",
                 "flows": ["ingress"],
                 "messages": ["put"],
-                "key_exprs": [f"{ns}/hand", f"{ns}/estop"],
+                "key_exprs": [f"{ns}/hand", f"{ns}/estop", f"{ns}/control"],
             },
             {
                 "id": "subscribe",

@@ -80,6 +80,7 @@ class RemoteOperator:
         self.round_trips: deque[float] = deque(maxlen=2000)  # [s]
         self._seen: Received[HandCommand] | None = None
         self.last_view: OperatorView | None = None
+        self._held_at = -1e18  # [s] wall clock of the last view sent while paused
 
     def act(self, view: OperatorView) -> HandCommand:
         if self._wait_first is not None:
@@ -93,6 +94,17 @@ class RemoteOperator:
         self._note_round_trip(latest)
         cmd, _ = self.gate.judge(view, latest, self._clock())
         return self.anchor.apply(cmd, view.t, self.gate.resumed)
+
+    def hold(self, view: OperatorView) -> None:
+        """The session is paused (`Session.pause`: session time stands still): send `view`
+        again at the view rate of wall time, so the station keeps answering and the link
+        stays fresh, and start the pacing again on resume (the pause is not caught up on)."""
+        if self.pacer is not None:
+            self.pacer.restart()
+        now = self._clock()
+        if now - self._held_at >= self.feed.view_period:
+            self._held_at = now
+            self.feed.publish_view(view, force=True)
 
     def _note_round_trip(self, latest: Received[HandCommand] | None) -> None:
         if latest is None or latest is self._seen:

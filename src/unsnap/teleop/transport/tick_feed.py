@@ -7,21 +7,25 @@ joints, TCP, mode, gripper width and force setting, wrist wrench and mount force
 poses as the session knows them (measured or nominal); the operator's active arm,
 selection, hand and clutched target; the release force the affordance expects, the release
 time, the failure verdict and the last notes; and, so the station can build its model of the
-cell, where each arm stands and the mount's rating. The candidates and arrows travel apart,
+cell, where each arm stands and the mount's rating; whether the session is paused, each
+arm's admittance gains, and which controls the controller handles from the station
+(`controls`, and `tuned_arm`: the arm the impedance sliders tune). The candidates and arrows travel apart,
 in the AFFORDANCES message (sent when they change and every 0.5 s): they are the bulk of a
-view (45 candidates are about 17 kB of JSON) and rarely change. Controller-side commands
-and gains, and the simulator's ground truth, never leave the controller.
+view (45 candidates are about 17 kB of JSON) and rarely change. Controller-side commands,
+joint velocities and the tuner's state, and the simulator's ground truth, never leave the
+controller.
 
 Bandwidth of the built-in session (tests/teleop/transport/test_tick_feed.py prints it; the
-`unsnap controller` report's "tick feed to the viewer" row): about 2.9 kB of JSON per
-message, 30 messages per second of session time: ~90 kB/s (the AFFORDANCES heartbeat adds
+`unsnap controller` report's "tick feed to the viewer" row): about 3.5 kB of JSON per
+message, 30 messages per second of session time: ~105 kB/s (the AFFORDANCES heartbeat adds
 ~17 kB twice a second, ~35 kB/s, sent already for the operator's own use).
 """
 
 from __future__ import annotations
 
 import math
-from collections.abc import Mapping, Sequence
+import time
+from collections.abc import Callable, Mapping, Sequence
 from dataclasses import dataclass
 from typing import Any
 
@@ -58,13 +62,16 @@ NOTES_SENT = 6  # the last notes of the session that travel with each message
 @dataclass(frozen=True)
 class RemoteTick:
     """A received TICK: the `Tick` (its view without candidates and arrows, its arms without
-    command and gains, no ground truth), the cell's arm mounts, and the mounts' force [N] and
-    torque [N m] rating."""
+    command, dq and tuning, no ground truth), the cell's arm mounts, the mounts' force [N]
+    and torque [N m] rating, the controls the controller handles from the station
+    (`transport.control`: "pause", "impedance") and the arm the impedance applies to."""
 
     tick: Tick
     mounts: tuple[ArmMount, ...]
     force_limit: float
     torque_limit: float
+    controls: tuple[str, ...] = ()
+    tuned_arm: str | None = None
 
 
 _TK = "unsnap.tick"
@@ -97,6 +104,9 @@ def _arm_out(a: ArmTick) -> dict[str, Any]:
         "gripper_force": _opt_number_out(a.gripper_force, field=f"{f}.gripper_force"),
         "wrench_world": array_out(a.wrench_world, shape=(6,), field=f"{f}.wrench", schema=_TK),
         "mount_force": _opt_number_out(a.mount_force, field=f"{f}.mount_force"),
+        "gains": None
+        if a.gains is None
+        else [array_out(g, shape=(6,), field=f"{f}.gains", schema=_TK) for g in a.gains],
     }
 
 
@@ -111,6 +121,11 @@ def _arm_in(name: str, a: Any) -> ArmTick:
     width, force, mount = (
         _opt_number_in(a, k) for k in ("gripper_width", "gripper_force", "mount_force")
     )
+    raw_gains = get(a, "gains", schema=_TK)
+    gains = None
+    if raw_gains is not None:
+        g = array_in(raw_gains, shape=(3, 6), field=f"{f}.gains", schema=_TK)
+        gains = (g[0], g[1], g[2])
     return ArmTick(
         name,
         array_in(get(a, "q", schema=_TK), shape=None, field=f"{f}.q", schema=_TK),
@@ -120,8 +135,8 @@ def _arm_in(name: str, a: Any) -> ArmTick:
         nan if force is None else force,
         array_in(get(a, "wrench_world", schema=_TK), shape=(6,), field=f"{f}.wrench", schema=_TK),
         nan if mount is None else mount,
-        None,
-        None,  # the command, gains, dq and tuning stay with the controller
+        None,  # the command, dq and tuning stay with the controller
+        gains,
     )
 
 
@@ -165,6 +180,9 @@ def _tick_out(r: RemoteTick) -> dict[str, Any]:
             number_out(r.force_limit, field="limits", schema=_TK),
             number_out(r.torque_limit, field="limits", schema=_TK),
         ],
+        "paused": bool(t.paused),
+        "controls": [str(c) for c in r.controls],
+        "tuned_arm": r.tuned_arm,
     }
 
 
@@ -220,13 +238,18 @@ def _tick_in(body: dict[str, Any], version: int) -> RemoteTick:
         _opt_number_in(body, "released_at"),
         _verdict_in(get(body, "verdict", schema=_TK)),
         tuple(str(n) for n in list_in(body, "notes", schema=_TK)),
+        paused=bool_in(body, "paused", schema=_TK),
     )
     mounts = []
     for name, m in mapping_in(body, "mounts", schema=_TK).items():
         a = array_in(m, shape=(4,), field=f"mounts.{name}", schema=_TK)
         mounts.append(ArmMount(str(name), (float(a[0]), float(a[1]), float(a[2])), float(a[3])))
     lim = array_in(get(body, "limits", schema=_TK), shape=(2,), field="limits", schema=_TK)
-    return RemoteTick(tick, tuple(mounts), float(lim[0]), float(lim[1]))
+    tuned = get(body, "tuned_arm", schema=_TK)
+    if tuned is not None and tuned not in arms:
+        raise MessageError(f"unknown arm {tuned!r}", schema=_TK, field="tuned_arm")
+    controls = tuple(str(c) for c in list_in(body, "controls", schema=_TK))
+    return RemoteTick(tick, tuple(mounts), float(lim[0]), float(lim[1]), controls, tuned)
 
 
 TICK: Schema[RemoteTick] = Schema(_TK, 1, _tick_out, _tick_in)
@@ -236,7 +259,10 @@ class TickFeed:
     """A session subscriber (`session.subscribe(feed)`) that publishes its Ticks as TICK
     messages on `<namespace>/tick`, one per 1/`rate` [s] of session time (rate <= 30 Hz),
     at once when the phase changes. mounts: where the arms stand; force_limit [N] and
-    torque_limit [N m]: the mounts' rating (the viewer's gauges).
+    torque_limit [N m]: the mounts' rating (the viewer's gauges); controls and tuned_arm:
+    what the controller handles from the station (`RemoteTick`). A pause or resume is sent
+    at once too; while the session is paused (its time stands still) one Tick goes per
+    1/`rate` s of `clock` time, so the station sees the held joints and new gains.
 
     messages, bytes: what it sent; `bandwidth(seconds)` [B/s] over that much session time.
     """
@@ -250,7 +276,14 @@ class TickFeed:
         force_limit: float,
         torque_limit: float,
         rate: float = MAX_RATE,
+        controls: Sequence[str] = (),
+        tuned_arm: str | None = None,
+        clock: Callable[[], float] = time.monotonic,
     ):
+        self._clock = clock
+        self._last_wall = -math.inf
+        self.controls = tuple(controls)
+        self.tuned_arm = tuned_arm
         self.period = 1.0 / check_range(rate, field="tick_rate", low=0.1, high=MAX_RATE, unit="Hz")
         self.out: Outbox[RemoteTick] = Outbox(bus, topic_key(namespace, TOPIC_TICK), TICK)
         self.mounts = tuple(mounts)
@@ -258,34 +291,58 @@ class TickFeed:
         self.torque_limit = float(torque_limit)
         self._last_t = -math.inf
         self._last_phase: Phase | None = None
+        self._last_paused = False
         self.messages = 0
         self.bytes = 0
+        self.paused_messages = 0  # sent while the session was paused (of `messages`)
+        self.paused_bytes = 0
         self.first_t: float | None = None
         self.last_t: float | None = None
 
     def __call__(self, tick: Tick) -> None:
-        changed = tick.phase is not self._last_phase
-        if not changed and tick.t - self._last_t < self.period - 1e-9:
+        changed = tick.phase is not self._last_phase or tick.paused != self._last_paused
+        if tick.paused and not changed:
+            if self._clock() - self._last_wall < self.period:
+                return
+        elif not changed and tick.t - self._last_t < self.period - 1e-9:
             return
         self.publish(tick)
 
     def publish(self, tick: Tick) -> None:
         """Send `tick` now."""
-        self._last_t, self._last_phase = tick.t, tick.phase
-        self.out.send(RemoteTick(tick, self.mounts, self.force_limit, self.torque_limit))
+        self._last_t, self._last_phase, self._last_paused = tick.t, tick.phase, tick.paused
+        self._last_wall = self._clock()
+        self.out.send(
+            RemoteTick(
+                tick,
+                self.mounts,
+                self.force_limit,
+                self.torque_limit,
+                self.controls,
+                self.tuned_arm,
+            )
+        )
         self.messages += 1
+        if tick.paused:
+            self.paused_messages += 1
+            self.paused_bytes += self.out.bytes_sent - self.bytes
         self.bytes = self.out.bytes_sent
         if self.first_t is None:
             self.first_t = tick.t
         self.last_t = tick.t
 
     def report(self) -> dict[str, Any]:
-        """Messages and bytes sent, and the rate and bandwidth per second of session time."""
+        """Messages and bytes sent, and the rate and bandwidth per second of session time
+        (of the running session: the messages sent while it was paused, when its time stood
+        still, are counted apart)."""
         span = (self.last_t or 0.0) - (self.first_t or 0.0)
+        running = self.messages - self.paused_messages
+        running_bytes = self.bytes - self.paused_bytes
         return {
             "messages": self.messages,
             "bytes": self.bytes,
+            "paused_messages": self.paused_messages,
             "bytes_per_message": self.bytes / self.messages if self.messages else 0.0,
-            "messages_per_s": self.messages / span if span > 0 else 0.0,
-            "bytes_per_s": self.bytes / span if span > 0 else 0.0,
+            "messages_per_s": running / span if span > 0 else 0.0,
+            "bytes_per_s": running_bytes / span if span > 0 else 0.0,
         }
