@@ -119,6 +119,26 @@ def test_a_good_recording_reports_its_pose_frames_and_is_no_usage_error(cli, fol
     assert poses >= FRAMES // 2, line  # the first frames may be spent acquiring the hand
 
 
+@pytest.mark.slow
+def test_teleop_records_the_session_as_an_episode(cli, folders, tmp_path):
+    from unsnap.teleop.recorder import load_episode
+
+    out = tmp_path / "ep"
+    r = CliRunner().invoke(
+        cli,
+        ["teleop", "--camera", str(folders["good"]), "--headless", "--timeout", "5"]
+        + ["--record", str(out)],
+    )
+    assert r.exit_code == EXIT_FAILED, r.output  # the recording ends before the cover is off
+    assert f"episode written to {out.with_suffix('.npz')}" in r.output
+    ep = load_episode(out)
+    assert ep.meta["complete"] and ep.meta["failure"] == "operator_lost"
+    assert ep.n > 10 and ep.series["obs/left/q"].shape == (ep.n, 7)
+    hand = ep.series["obs/hand/T_world_target"]
+    assert np.isfinite(hand[:, 0, 0]).any()  # the camera's hand poses are in it
+    assert "truth/front_cover/pose" in ep.series  # the simulated cell's ground truth
+
+
 def test_the_summary_counts_each_reason_most_frequent_first_and_leaves_out_none():
     s = tracking_summary(10, {"ok": 5, "outlier": 1, "no_depth": 3, "no_hand": 0})
     assert s == (

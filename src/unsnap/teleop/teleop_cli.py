@@ -25,7 +25,7 @@ from typing import TYPE_CHECKING, Any
 
 import typer
 
-from unsnap.errors import ConfigError, UnsnapError
+from unsnap.errors import ConfigError, UnsnapError, check_output_file
 from unsnap.teleop.pacing import RealTimePacer
 from unsnap.teleop.phases import Failure, Phase
 
@@ -263,6 +263,11 @@ def teleop(
         help="Assembly YAML to take apart (default: the built-in condenser unit). On "
         "hardware its parts are taken to stand at their assembled poses.",
     ),
+    record: Path | None = typer.Option(
+        None,
+        help="Save the session as an episode here (.npz + .json; on hardware without ground "
+        "truth). A recording is one episode: the viewer then offers no Reset.",
+    ),
 ) -> None:
     """Teleoperate the cell with your hand in front of an RGB-D camera.
 
@@ -283,6 +288,8 @@ def teleop(
     Example: unsnap teleop --camera orbbec --calibration calib/camera.yaml
 
     Example (recorded): unsnap teleop --camera runs/cam01 --headless --timeout 30
+
+    Example (an episode): unsnap teleop --camera realsense --record runs/teleop0
 
     Example (hardware): unsnap teleop --camera realsense --robot iiwa --gripper hande
     --cell cell.yaml
@@ -318,6 +325,8 @@ def teleop(
         except UnsnapError as e:
             raise fail(str(e)) from None
     try:  # the assembly before the camera: a file that does not fit fails fast
+        if record is not None:  # a bad destination must not fail after the session
+            check_output_file(record.with_suffix(".npz"), field="--record")
         asm = load_assembly_or_builtin(assembly)
         cfg = for_assembly(spec.session_config(timeout=timeout), asm)
         cam = open_teleop_camera(camera)
@@ -325,7 +334,13 @@ def teleop(
         session = (
             None
             if hw is not None
-            else build_session(cfg, seed=seed, operator=operator, assembly=asm)
+            else build_session(
+                cfg,
+                seed=seed,
+                operator=operator,
+                assembly=asm,
+                record=record if record is not None else False,
+            )
         )
     except UnsnapError as e:
         raise fail(str(e)) from None
@@ -349,9 +364,10 @@ def teleop(
             """A session on this cell (the hardware: connected already, or now)."""
             if hw is None:
                 return build_session(cfg, seed=seed, operator=operator, assembly=asm)
-            from unsnap.teleop.hardware import build_hardware_session
+            from unsnap.teleop.hardware import build_hardware_session, hardware_recorder
 
-            return build_hardware_session(hw, cfg, operator, seed=seed, assembly=asm)
+            rec = None if record is None else hardware_recorder(cfg, seed=seed, assembly=asm)
+            return build_hardware_session(hw, cfg, operator, seed=seed, assembly=asm, recorder=rec)
 
         if hw is not None:
             try:  # connects every device or none, waits for the FRI sessions to command
@@ -370,7 +386,9 @@ def teleop(
                 port=port,
             )
             typer.echo(f"viewer: {viewer.url}")
-            bridge = camera_session_viewer(session, viewer, operator, rebuild=new_session)
+            bridge = camera_session_viewer(
+                session, viewer, operator, rebuild=new_session if record is None else None
+            )
             bridge.attach()
         where = "the simulated cell" if hw is None else f"the hardware cell {cell}"
         typer.echo(
@@ -392,6 +410,11 @@ def teleop(
         else:
             result = run_realtime(session, operator)
             report(session, result)
+        if record is not None and session.recorder is not None:
+            meta = {**session.record_meta(), **result.summary()}
+            if bridge is not None:
+                meta["impedance_changes"] = [c.as_dict() for c in bridge.impedance_changes]
+            typer.echo(f"episode written to {session.recorder.save(record, meta)}")
         if not result.success and operator.frames > 0 and operator.pose_frames == 0:
             reasons = no_pose_reasons(operator.status_counts())
             raise fail(
