@@ -4,7 +4,10 @@ DLS step vs one mink (daqp) step, measured in the same run.
 
 The arm is kinematic (the measured joints are the last command) so that only the
 controller is timed, not the physics. Aim (DESIGN §5, issue 5): median <= 0.1 ms and
-p99 <= 0.3 ms. Run: python benchmarks/control_tick.py [--ticks 20000]
+p99 <= 0.3 ms; issue 16: <= 50 us per arm (both arms <= 100 us per 2 ms tick). It also
+prints the controller's build time (the numba kernels compiled, or loaded from their disk
+cache) and the compiled IK step against its float form (`step_float`) in the same run.
+Run: python benchmarks/control_tick.py [--ticks 20000]
 """
 
 from __future__ import annotations

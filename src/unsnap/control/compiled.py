@@ -3,13 +3,15 @@ disk, plus the one primitive plain Python lacks (a fused multiply-add).
 
 The kernels are written on float64 arrays and plain floats. They are plain IEEE double
 arithmetic (no fast-math, no contraction): each float operation of the Python form they
-replace gives the same bits. Where that form called numpy's BLAS for a 3x3 or a 6x7 product
-(`A.dot(B)`, `A.dot(B.T)`, `J.dot(J.T)`), the kernels use `fma` in the order OpenBLAS's
-kernels sum (k = 0, 1, 2, ...), which reproduces numpy's products to the bit on this
-machine class (tests/control/test_compiled_*.py check it against the float reference).
+replace gives the same bits. Where that form called numpy's BLAS for a 3x3 product
+(`A.dot(B)`, `A.dot(B.T)`), the kernels use `fma` in the order OpenBLAS's kernels sum
+(k = 0, 1, 2), which reproduces numpy's products to the bit on this machine class; the IK's
+larger products and its solve call numpy's and scipy's own routines (`control.blas`).
+tests/control/test_compiled_*.py check every kernel against the float form it replaced.
 
 numba compiles a kernel on its first call with new argument types; the objects that own
-kernels call theirs once when they are built (`warm_*`), so no tick ever compiles.
+kernels call theirs once when they are built, with the array types the tick passes
+(`as_c64`), so no tick ever compiles (tests/control/test_compiled_warm.py).
 """
 
 from __future__ import annotations

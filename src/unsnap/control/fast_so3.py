@@ -1,6 +1,7 @@
 """Rotation helpers for the 1 kHz loop, on plain floats (a few times cheaper than the
 general numpy versions in `unsnap.geometry.se3`, which they match to rounding; see
-tests/control/test_fast_so3.py)."""
+tests/control/test_fast_so3.py), and the same maps for compiled kernels (below the float
+functions: 3x3 matrices as 9-tuples), which give the float functions' results to the bit."""
 
 from __future__ import annotations
 

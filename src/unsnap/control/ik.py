@@ -19,6 +19,9 @@ the tests, at a fraction of the cost per step. One step, at joints q (7,) [rad]:
 
 The result says whether a limit was active; `RangeOfMotionMonitor` turns a task error that
 persists while limited into the "range of motion exceeded" signal.
+
+Everything after MuJoCo's kinematics and Jacobian runs compiled (`dls_step`), with the
+same BLAS/LAPACK calls as the float form (`DifferentialIK.step_float`), to the bit.
 """
 
 from __future__ import annotations
