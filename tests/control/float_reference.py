@@ -5,6 +5,8 @@ float form stays in the package (`DifferentialIK.step_float`, the compiled step'
 
 from __future__ import annotations
 
+import functools
+import itertools
 import math
 
 import numpy as np
@@ -12,12 +14,32 @@ from numpy.typing import ArrayLike
 
 from unsnap.control.admittance import AdmittanceConfig, _six, discretise
 from unsnap.control.cartesian_limiter import CartesianLimits
+from unsnap.control.compiled import fma
 from unsnap.control.fast_so3 import exp_rotvec, rotvec_between
 from unsnap.control.wrench_guard import GuardLevel, GuardState, WrenchGuardConfig
 from unsnap.errors import ConfigError, check_range
 from unsnap.geometry.se3 import F64
 
 _EYE4 = np.eye(4)
+
+
+@functools.cache
+def numpy_products_are_fma_chains() -> bool:
+    """Whether numpy's 3x3 products (`A.dot(B)`, `A.dot(B.T)`) on this machine sum as the
+    compiled kernels do (fma, k = 0, 1, 2; unsnap.control.compiled): OpenBLAS's
+    Haswell-class kernels do. Where another kernel is picked, the compiled 3x3 products
+    differ from numpy's by an ulp at most, and the bit-for-bit tests are skipped."""
+    rng = np.random.default_rng(0)
+    for _ in range(32):
+        A, B = rng.normal(size=(3, 3)), rng.normal(size=(3, 3))
+        P, Q = A.dot(B), A.dot(B.T)
+        for i, j in itertools.product(range(3), range(3)):
+            p = fma(A[i, 2], B[2, j], fma(A[i, 1], B[1, j], A[i, 0] * B[0, j]))
+            q = fma(A[i, 2], B[j, 2], fma(A[i, 1], B[j, 1], A[i, 0] * B[j, 0]))
+            if p != P[i, j] or q != Q[i, j]:
+                return False
+    return True
+
 
 # ---------------------------------------------------------------- cartesian_limiter.py
 

@@ -5,6 +5,8 @@ the saturation, and zero rotations."""
 
 from __future__ import annotations
 
+import functools
+
 import numpy as np
 import pytest
 
@@ -12,6 +14,7 @@ from tests.control.float_reference import (
     FloatAdmittanceFilter,
     float_apply_correction,
     float_shape,
+    numpy_products_are_fma_chains,
 )
 from unsnap.control.admittance import (
     AdmittanceConfig,
@@ -83,6 +86,9 @@ def test_shaping_is_the_float_shaping_to_the_bit():
 
 
 def test_the_correction_is_the_float_correction_to_the_bit():
+    same = np.testing.assert_array_equal
+    if not numpy_products_are_fma_chains():  # another BLAS kernel: to an ulp
+        same = functools.partial(np.testing.assert_allclose, rtol=1e-12, atol=1e-15)
     rng = np.random.default_rng(8)
     for k in range(3000):
         T = np.eye(4)
@@ -91,7 +97,7 @@ def test_the_correction_is_the_float_correction_to_the_bit():
         x = rng.normal(scale=(1e-3, 0.1, 3.0)[k % 3], size=6)
         if k % 5 == 0:
             x[3:] = 0.0  # no rotation: the pose's own rotation, untouched
-        np.testing.assert_array_equal(apply_correction(T, x), float_apply_correction(T, x))
+        same(apply_correction(T, x), float_apply_correction(T, x))
         view = np.eye(5)[:4, :4]  # not C-ordered: converted, same result
         view[:] = T
-        np.testing.assert_array_equal(apply_correction(view, x), float_apply_correction(T, x))
+        same(apply_correction(view, x), float_apply_correction(T, x))

@@ -13,6 +13,7 @@ from dataclasses import fields
 import numpy as np
 import pytest
 
+from tests.control.float_reference import numpy_products_are_fma_chains
 from unsnap.control.blas import NUMPY_BLAS
 from unsnap.control.dls_step import dls_step
 from unsnap.control.fast_so3 import exp_rotvec
@@ -21,8 +22,10 @@ from unsnap.control.kinematics import ArmKinematics, T_world_base_from_mount
 from unsnap.robots.sim.cell import CellConfig
 
 DT = 0.001
-pytestmark = pytest.mark.skipif(
-    not NUMPY_BLAS, reason="numpy's own BLAS not found: the step agrees to rounding only"
+bit_for_bit = pytest.mark.skipif(
+    not (NUMPY_BLAS and numpy_products_are_fma_chains()),
+    reason="numpy's own BLAS not found, or its 3x3 products are not fma chains on this CPU: "
+    "the step then agrees to rounding only",
 )
 
 
@@ -57,6 +60,7 @@ def _cases(kin: ArmKinematics, ik: DifferentialIK, rng: np.random.Generator, n: 
         yield q, T, qp
 
 
+@bit_for_bit
 @pytest.mark.parametrize("config", [IKConfig(), IKConfig(posture_gain=0.0, gain=0.5)])
 def test_the_compiled_step_is_the_float_step_to_the_bit(kin, config):
     ik = DifferentialIK(kin, config)
@@ -70,6 +74,7 @@ def test_the_compiled_step_is_the_float_step_to_the_bit(kin, config):
     assert len(seen) >= 12  # every branch met, most combinations of them
 
 
+@bit_for_bit
 def test_nan_inputs_give_what_the_float_step_gives(kin):
     """A NaN joint or target spreads through the solve (OpenBLAS's dposv goes on past a NaN
     pivot); the speed ratio is then NaN, so nothing is scaled or limited (22dfe01)."""
@@ -93,6 +98,7 @@ def test_nan_inputs_give_what_the_float_step_gives(kin):
             assert not a.velocity_scaled and not a.joint_limited
 
 
+@bit_for_bit
 def test_zero_error_and_exact_repeats(kin):
     """The target on the TCP (zero rotation, zero error), and one far beyond reach."""
     ik = DifferentialIK(kin)
@@ -133,6 +139,7 @@ class _FlatKinematics:
         return self.kin.tcp_rotation_view
 
 
+@bit_for_bit
 def test_a_singular_system_takes_the_float_path(kin):
     """With no damping and a Jacobian of rank 5, A = J J^T is singular: dposv fails, the
     kernel says so, and the step is the float form's (least squares; manipulability 0)."""

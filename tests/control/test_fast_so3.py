@@ -1,11 +1,14 @@
-"""The loop's float-based rotation helpers agree with the general SE(3) helpers."""
+"""The loop's float-based rotation helpers agree with the general SE(3) helpers, and their
+compiled forms with them."""
 
+import functools
 import math
 
 import numpy as np
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
+from tests.control.float_reference import numpy_products_are_fma_chains
 from unsnap.control.fast_so3 import (
     exp_of,
     exp_rotvec,
@@ -96,15 +99,18 @@ def _rotations(rng: np.random.Generator, n: int) -> list[np.ndarray]:
 def test_the_compiled_forms_are_the_float_forms_to_the_bit():
     """`log_of(mul_t(...))` is `rotvec_between`, `mul(exp_of(...), R)` is
     `exp_rotvec(...).dot(R)`: the products summed as numpy's 3x3 products are."""
+    same = np.testing.assert_array_equal
+    if not numpy_products_are_fma_chains():  # another BLAS kernel: to an ulp
+        same = functools.partial(np.testing.assert_allclose, rtol=1e-12, atol=1e-15)
     rng = np.random.default_rng(4)
     Rs = _rotations(rng, 2000)
     for k in range(len(Rs) - 1):
         A, B = Rs[k], Rs[k + 1]
         if k % 7 == 0:
             B = A.copy()  # zero rotation between them
-        assert log_of(mul_t(rot_of(A), rot_of(B))) == rotvec_between(A, B)
+        same(log_of(mul_t(rot_of(A), rot_of(B))), rotvec_between(A, B))
         r = rng.normal(scale=(1e-9, 0.1, 3.0)[k % 3], size=3)
         np.testing.assert_array_equal(np.reshape(exp_of(*r), (3, 3)), exp_rotvec(*r))
         want = exp_rotvec(*r).dot(B)
-        np.testing.assert_array_equal(np.reshape(mul(exp_of(*r), rot_of(B)), (3, 3)), want)
+        same(np.reshape(mul(exp_of(*r), rot_of(B)), (3, 3)), want)
         np.testing.assert_array_equal(np.reshape(mat9(A.ravel(), 0, 3), (3, 3)), A)
