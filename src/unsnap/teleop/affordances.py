@@ -16,7 +16,10 @@ from unsnap.models.hande import HANDE
 from unsnap.teleop.session import PartAffordance
 from unsnap.teleop.view import Arrow
 
-MIN_ARROW = 0.02  # [m] shortest arrow drawn and followed (a few mm of travel is invisible)
+# [m] shortest arrow the session follows (the pull guide takes up the next arrow after
+# this much travel along one). It is not a drawing rule: every view draws arrows by
+# viz.sources.display_steps (0.08-0.25 m), whatever their length here.
+MIN_ARROW = 0.02
 # [m] grasps on the target part farther than this from the pull line are not offered: a
 # pinch far off the line through the hooks' centre turns the part in the fingers (the
 # pads' torsional friction holds ~2 N m, an off-centre pull makes tens).
