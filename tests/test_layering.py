@@ -4,7 +4,8 @@ Every `import` and `from ... import` of every module under src/unsnap counts: at
 level, inside functions (the code imports lazily) and under `if TYPE_CHECKING:`. A module
 belongs to one layer:
 
-- common: `unsnap`, `unsnap.errors`, `unsnap.console`; anyone may import them;
+- common: `unsnap`, `unsnap.errors`, `unsnap.console`, `unsnap.compiled` (the numba
+  wrapper of every kernel); anyone may import them;
 - geometry, assembly, affordance, control: the math; perception: the camera and hand
   pipeline (held to the same rule);
 - models: the published robot models (iiwa 14 kinematics and limits, the Hand-E's
@@ -148,7 +149,7 @@ IMPORTS: list[Import] = [i for m, p in MODULES.items() for i in _imports_of(m, p
 
 def layer(module: str) -> str:
     parts = module.split(".")
-    if module in {"unsnap", "unsnap.errors", "unsnap.console"}:
+    if module in {"unsnap", "unsnap.errors", "unsnap.console", "unsnap.compiled"}:
         return "common"
     if parts[-1] == "cli" or parts[-1].endswith("_cli"):
         return "cli"

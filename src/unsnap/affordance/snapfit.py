@@ -39,61 +39,18 @@ held laterally, F = W' / cos phi, best straight (phi* = 0).
 
 from __future__ import annotations
 
-import inspect
 import math
-import os
-from collections.abc import Callable
 from dataclasses import dataclass
 from functools import cached_property
-from typing import TYPE_CHECKING, Any, NamedTuple, TypeVar, cast
-
-import numba
+from typing import TYPE_CHECKING, NamedTuple
 
 from unsnap.assembly.materials import DEFAULT_LOSS_FACTOR
+from unsnap.compiled import compiled
 
 if TYPE_CHECKING:
     from unsnap.assembly.model import SnapFitMate
 
 HALF_PI = 0.5 * math.pi
-
-_Fn = TypeVar("_Fn", bound=Callable[..., Any])
-
-
-def compiled(fn: _Fn) -> _Fn:
-    """`fn` compiled by numba (nopython), its machine code kept on disk beside the source
-    (`__pycache__`) or in numba's user cache; where neither can be written (a read-only
-    install with no writable home), compiled per process instead.
-
-    Compiled code is plain IEEE double arithmetic (no fast-math, no fused multiply-add), so
-    it gives the interpreter's results to the bit; numba compiles on a function's first call
-    with new argument types, which is why callers in a real-time loop call theirs once when
-    they are built. A function that calls compiled functions of other files needs
-    `compiled_calling`."""
-    return compiled_calling()(fn)
-
-
-def compiled_calling(*callees: Callable[..., Any]) -> Callable[[_Fn], _Fn]:
-    """`compiled` for a function that calls the compiled `callees` of other files (directly
-    or through each other): its disk cache is stale when one of their files changes too.
-    (numba checks only the function's own file, so it would go on running a callee as it
-    was when the cache was written.)"""
-    files = sorted({inspect.getfile(getattr(c, "py_func", c)) for c in callees})
-
-    def wrap(fn: _Fn) -> _Fn:
-        try:
-            d = numba.njit(cache=True)(fn)
-        except RuntimeError:  # "cannot cache function ...: no locator available"
-            return cast(_Fn, numba.njit(fn))
-        if files:
-            index: Any = getattr(getattr(d, "_cache", None), "_cache_file", None)
-            if not hasattr(index, "_source_stamp"):  # another numba's internals: no disk cache
-                return cast(_Fn, numba.njit(fn))
-            stamps = tuple((f, os.stat(f).st_mtime, os.stat(f).st_size) for f in files)
-            index._source_stamp = (index._source_stamp, stamps)
-        return cast(_Fn, d)
-
-    return wrap
-
 
 # ----------------------------------------------------------------- closed forms
 

@@ -19,47 +19,40 @@ from __future__ import annotations
 import functools
 from collections.abc import Callable
 from pathlib import Path
-from typing import Any, TypeVar, cast
+from typing import Any, TypeVar
 
-import numba
 import numpy as np
 from numba import types
 from numba.extending import intrinsic
 from numpy.typing import ArrayLike, NDArray
 
+from unsnap.compiled import compiled_keyed_on, files_stamp
+
 _Fn = TypeVar("_Fn", bound=Callable[..., Any])
 
 
-def compiled(fn: _Fn) -> _Fn:
-    """`fn` compiled by numba, cached beside the source or in numba's user cache (compiled
-    per process where neither can be written: a read-only install).
-
-    The cache is keyed on every file of this package that defines kernels, not only on
-    fn's own: numba checks only the function's file, so a kernel that inlines a callee of
-    another file (most here use fast_so3's, blas's, fma) would otherwise go on running the
-    callee as it was when its cache was written."""
-    try:
-        d = numba.njit(cache=True)(fn)
-    except RuntimeError:  # "cannot cache function ...: no locator available"
-        return cast(_Fn, numba.njit(fn))
-    index: Any = getattr(getattr(d, "_cache", None), "_cache_file", None)
-    if not hasattr(index, "_source_stamp"):  # another numba's internals: no disk cache
-        return cast(_Fn, numba.njit(fn))
-    index._source_stamp = (index._source_stamp, kernel_files_stamp())
-    return cast(_Fn, d)
-
-
 @functools.cache
-def kernel_files_stamp() -> tuple[tuple[str, float, int], ...]:
-    """(name, mtime, size) of each module of unsnap.control that defines compiled code."""
+def kernel_files() -> tuple[Path, ...]:
+    """Each module of unsnap.control that defines compiled code."""
     here = Path(__file__).parent
-    out = []
-    for f in sorted(here.glob("*.py")):
-        text = f.read_text(encoding="utf-8")
-        if "@compiled" in text or "@intrinsic" in text:
-            st = f.stat()
-            out.append((f.name, st.st_mtime, st.st_size))
-    return tuple(out)
+    return tuple(
+        f
+        for f in sorted(here.glob("*.py"))
+        if "@compiled" in (text := f.read_text(encoding="utf-8")) or "@intrinsic" in text
+    )
+
+
+def kernel_files_stamp() -> tuple[tuple[str, float, int], ...]:
+    """(name, mtime, size) of each of `kernel_files`: what every control kernel's disk
+    cache is keyed on besides its own file."""
+    return files_stamp(kernel_files())
+
+
+def compiled(fn: _Fn) -> _Fn:
+    """`unsnap.compiled.compiled`, keyed on every file of this package that defines kernels
+    (`kernel_files`): most kernels here inline fast_so3's, blas's or fma, so an edit of any
+    of those files must recompile them (see `unsnap.compiled` for the trap)."""
+    return compiled_keyed_on(*kernel_files())(fn)
 
 
 @intrinsic

@@ -1,7 +1,7 @@
 """The compiled per-physics-step loops of the sim: the snap-fit hooks of one body pair
 (`SnapFitForces.apply`) and the joint setpoint generator (`SimCell`'s servos).
 
-Both run once per 1 ms step, so they are compiled (`unsnap.affordance.snapfit.compiled`):
+Both run once per 1 ms step, so they are compiled (`unsnap.compiled`):
 the hook loop calls the same `mate_force_core` as the affordance. Their state lives in
 arrays that the owning objects make once; the column layouts are named here.
 """
@@ -13,12 +13,8 @@ import math
 import numpy as np
 from numpy.typing import NDArray
 
-from unsnap.affordance.snapfit import (
-    SnapFitMechanics,
-    compiled,
-    compiled_calling,
-    mate_force_core,
-)
+from unsnap.affordance.snapfit import SnapFitMechanics, mate_force_core
+from unsnap.compiled import compiled, compiled_calling
 
 F64 = NDArray[np.float64]
 I64 = NDArray[np.int64]

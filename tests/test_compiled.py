@@ -1,13 +1,15 @@
-"""`compiled`, the numba wrapper of the snap-fit law: cached on disk where it can be, and
-still compiled (per process) where no cache folder can be written."""
+"""`unsnap.compiled`, the numba wrapper of every kernel (the snap-fit law, the control tick,
+the sim's loops): cached on disk where it can be, still compiled (per process) where no
+cache folder can be written, and a caller's cache refreshed when a callee's file changes."""
 
 from __future__ import annotations
 
 import numba
 import pytest
 
+from unsnap import compiled as compiled_module
 from unsnap.affordance import snapfit
-from unsnap.affordance.snapfit import compiled
+from unsnap.compiled import compiled
 
 
 def _twice(x: float) -> float:
@@ -28,7 +30,7 @@ def test_without_a_writable_cache_it_compiles_anyway(monkeypatch: pytest.MonkeyP
             raise RuntimeError("cannot cache function '_twice': no locator available for file")
         return real(*args, **kwargs)
 
-    monkeypatch.setattr(snapfit.numba, "njit", no_locator)
+    monkeypatch.setattr(compiled_module.numba, "njit", no_locator)
     f = compiled(_twice)
     assert f(1.5) == 3.0
     assert f.__class__.__name__ == "CPUDispatcher"
@@ -36,7 +38,7 @@ def test_without_a_writable_cache_it_compiles_anyway(monkeypatch: pytest.MonkeyP
 
 
 CALLEE = """
-from unsnap.affordance.snapfit import compiled
+from unsnap.compiled import compiled
 
 @compiled
 def law(x):
@@ -44,7 +46,7 @@ def law(x):
 """
 CALLER = """
 from callee import law
-from unsnap.affordance.snapfit import compiled_calling
+from unsnap.compiled import compiled_calling
 
 @compiled_calling(law)
 def step(x):
