@@ -349,7 +349,9 @@ def controller(
     resume and phase is printed when it happens, and a stream gone for --lost-timeout ends
     the session as operator_lost. On hardware nothing tracks the parts (their poses are
     nominal: --record writes no ground truth) and there is no robot-state topic (the Tick
-    feed carries the joints).
+    feed carries the joints). The station page's E-STOP, Pause/Resume (session time stops,
+    every arm keeps being commanded where it holds) and impedance sliders act on the session;
+    the impedance changes are in the report and the episode.
 
     With no endpoint given it listens on tcp/0.0.0.0:7447. Only a station that presents the
     operator's credentials may command (--credentials); without them the controller starts
