@@ -263,3 +263,41 @@ def test_a_paused_hardware_session_keeps_commanding_the_held_pose(sim_handes):
         session.tick()
     for n, r in robots.items():
         assert r.violations == [], (n, r.violations[:3])
+
+
+@pytest.mark.slow  # about 6 s: the affordances twice, connecting, 1.5 s of wall-clock session
+def test_a_reset_runs_a_new_session_on_the_same_connected_cell(sim_handes):
+    # what `unsnap teleop`'s Reset does on hardware: the ended session's arms hold (braked),
+    # and a new session on the same, still connected, cell drives them again
+    cell = _cell({n: s.port for n, s in sim_handes.items()})
+    arms, sources = _fake_arms(cell)
+    hw = HardwareCell.from_cell(cell, arms=arms)
+    with hw:
+        first = build_hardware_session(
+            hw,
+            SessionConfig(timeout=30.0),
+            SimulatedOperator(OperatorConfig(jump_rate=0.0), seed=3),
+        )
+        for _ in range(50):
+            first.tick()
+        first.estop()
+        first.tick()
+        assert first.phase is Phase.FAILED
+        again = build_hardware_session(
+            hw,
+            SessionConfig(timeout=30.0),
+            SimulatedOperator(OperatorConfig(jump_rate=0.0), seed=3),
+        )
+        assert again.phase is Phase.FIXATION_APPROACH and not again.log.transitions
+        start = again.last_tick
+        assert start is not None
+        t0 = again.t
+        while again.t - t0 < 1.0 and not again.phase.terminal:
+            tick = again.tick()
+        assert tick is not None and not again.phase.terminal, again.log.transitions
+        moved = np.abs(tick.arms["left"].q - start.arms["left"].q).max()
+        assert moved > 1e-3  # the new session drives the fixation arm
+        again.estop()
+        again.tick()
+    for n, s in sources.items():
+        assert s.last is not None and s.last.robot.violations == [], n
