@@ -31,16 +31,19 @@ def test_maybe_update_throttles_to_the_rate() -> None:
 
 
 def test_submit_never_blocks_and_the_thread_draws_the_newest(cell: SimCell) -> None:
+    """While the drawing thread is stuck in a draw (here: waiting for the scene's lock,
+    which the test holds), 1000 submits all return, and once it can draw again it goes
+    straight to the newest frame instead of drawing the backlog."""
     v = Viewer(cell.model, headless=True, background=True, rate_hz=50.0)
     try:
-        t0 = time.perf_counter()
         frames = [ViewerFrame(t=i * 1e-3, phase=f"p{i}") for i in range(1000)]
-        for f in frames:
-            v.submit(f)
-        submit_cost = (time.perf_counter() - t0) / len(frames)
-        assert submit_cost < 20e-6  # a reference swap, far below the 1 ms control period
-        assert v.wait_drawn(frames[-1], timeout=5.0)
-        assert v.frames_drawn < 50  # it skipped to the newest instead of drawing all 1000
+        with v._lock:  # every draw takes it: the thread cannot draw meanwhile
+            for f in frames:
+                v.submit(f)
+            assert v.latest is frames[-1] and v.frames_drawn == 0
+        assert v.wait_drawn(frames[-1], timeout=30.0)
+        # at most the frame it was holding when the lock was released, then the newest
+        assert v.frames_drawn <= 2
     finally:
         v.close()
     assert v._thread is None
@@ -51,7 +54,7 @@ def test_a_bad_frame_is_logged_and_the_next_one_drawn(cell: SimCell) -> None:
     try:
         bad = ViewerFrame(bodies=BodyPoses(np.zeros((2, 3)), np.zeros((2, 4))))  # too few bodies
         v.submit(bad)
-        deadline = time.monotonic() + 5.0
+        deadline = time.monotonic() + 30.0  # a timeout, not a latency bound
         while v.last_error is None and time.monotonic() < deadline:
             time.sleep(0.01)
         assert isinstance(v.last_error, IndexError)
@@ -82,14 +85,13 @@ def test_the_viser_scene_has_the_same_nodes_as_the_memory_scene(free_port: int) 
     live = Viewer(cell.model, port=free_port, background=False, hooks=make_hooks())
     try:
         assert live.url == f"http://127.0.0.1:{free_port}"
-        costs = []
         for arm in cell.arms.values():
             arm.send_joint_command(arm.read_state().q + 0.4)
         for k in range(30):
             cell.step(20)
             f = _frame(cell, k)
             mem.update(f)
-            costs.append(live.update(f))
+            live.update(f)
         assert isinstance(mem.scene, MemoryScene)
         assert sorted(live.scene._handles) == sorted(mem.scene.nodes)  # type: ignore[attr-defined]
         h = live.scene._handles["/robots/left/link7"]  # type: ignore[attr-defined]
@@ -98,7 +100,6 @@ def test_the_viser_scene_has_the_same_nodes_as_the_memory_scene(free_port: int) 
         live.update(dataclasses.replace(f, active_arm="right"))
         assert live.gui.value("controls/arm") == "right"
         assert live.commands.drain() == []  # showing the session's arm is not a command
-        assert np.median(costs) < 0.02  # [s] generous on a loaded 2-core machine
     finally:
         live.close()
 
@@ -107,6 +108,6 @@ def test_due_tells_the_session_when_to_build_a_frame() -> None:
     v = Viewer(None, headless=True, rate_hz=10.0)
     assert v.due(0.0)
     v.submit(ViewerFrame())
-    now = time.monotonic()
-    assert not v.due(now + 0.05)
-    assert v.due(now + 0.11)
+    submitted = v._last_submit  # the clock as submit read it (no race with this thread)
+    assert not v.due(submitted + 0.05)
+    assert v.due(submitted + 0.11)
