@@ -41,7 +41,7 @@ def session():
 def test_a_paused_session_stands_still_and_goes_on_from_there(session) -> None:
     s = session
     for _ in range(150):  # the fixation arm is reaching
-        s.tick()
+        before_tick = s.tick()
     assert s.phase is Phase.FIXATION_APPROACH
     s.pause()
     assert s.paused
@@ -56,18 +56,44 @@ def test_a_paused_session_stands_still_and_goes_on_from_there(session) -> None:
     held = ticks[-1].arms[arm].command
     assert held is not None
 
-    # The hand moves 0.2 m meanwhile; on resume the clutch engages where the arm holds.
+    # The hand moves 0.2 m meanwhile; on resume the clutch pairs it with the target the
+    # hand had set when the pause began: the 0.2 m move moves nothing, and the arm goes on
+    # toward the same target (not toward its held command, which lags the reaching hand).
+    assert before_tick is not None
+    before = before_tick.hand_target
+    assert before is not None
+    lag = float(np.linalg.norm(before[:3, 3] - held.T_world_cmd[:3, 3]))
+    assert lag > 0.005  # [m] mid-reach: the command lags the hand's target
     s.operator.offset = np.array([0.2, 0.0, 0.0])
     s.resume()
     first = s.tick()
     assert first is not None and not first.paused and first.t == t
     assert first.hand_target is not None
-    np.testing.assert_allclose(first.hand_target[:3, 3], held.T_world_cmd[:3, 3], atol=1e-9)
+    np.testing.assert_allclose(first.hand_target[:3, 3], before[:3, 3], atol=1e-9)
     for _ in range(50):
         last = s.tick()
     assert last is not None and last.t > t and not last.paused
     assert s.recorder.episode({}).n > recorded
     assert s.phase is Phase.FIXATION_APPROACH or s.phase is Phase.FIXATION_GRASP
+
+
+def test_a_pause_mid_reach_changes_nothing_of_the_operators_motion() -> None:
+    """Paused mid-reach and resumed, the session goes on as if it had not been paused: the
+    same fixation grasp, the cover released (with the simulated operator, which holds its
+    hand still while paused). Re-anchoring at the arm's lagging command instead left every
+    later target offset by the lag (a remote station's session wandered for 30 s and broke
+    the mount against the housing)."""
+    s = build_session(SessionConfig(timeout=25.0), seed=1)
+    for _ in range(780):  # 1.56 s: the fixation arm reaching fast
+        s.tick()
+    assert s.phase is Phase.FIXATION_APPROACH
+    s.pause()
+    for _ in range(100):
+        s.tick()
+    s.resume()
+    r = s.run()
+    assert r.success, r.failure
+    assert r.phase_log.time_of(Phase.FIXATION_GRASP) < 6.0
 
 
 def test_an_estop_ends_a_paused_session(session) -> None:

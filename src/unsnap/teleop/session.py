@@ -175,6 +175,9 @@ class Session:
         self._in_reach_index: int | None = None
         self._attempts = 0
         self._clutch = Clutch()
+        # the active arm's target at the last tick (what a resume re-anchors the hand to)
+        self._last_target: F64 | None = None
+        self._resume_target: F64 | None = None
         self._released_at: float | None = None
         self._last_cmd: dict[str, ArmCommand] = {}
         self._hold_T: dict[str, F64] = {}
@@ -382,11 +385,15 @@ class Session:
 
     def resume(self) -> None:
         """Go on after `pause()`, session time from where it stopped. The operator's hand
-        is re-anchored: the clutch engages again at the arm's held command and the pull
-        guide counts the hand's motion from there, so a hand moved meanwhile moves nothing."""
+        is re-anchored: the clutch engages again with the hand's pose at the resume paired
+        with the target the hand had set when the pause began (not with the arm's held
+        command, which lags a moving hand: anchoring there would offset every later
+        target by that lag), and the pull guide counts the hand's motion from there, so a
+        hand moved meanwhile moves nothing and a hand held still goes on as before."""
         if self._paused:
             self._paused = False
             self.t0 = self.backend.t - self._t_paused  # the time goes on from the pause
+            self._resume_target = self._last_target if self._clutch.engaged else None
             self._clutch.release()
             if self._guide is not None:
                 self._guide.reanchor()
@@ -906,7 +913,11 @@ class Session:
         T_active: F64 | None = None
         if T_hand is not None:
             if not self._clutch.engaged:
-                self._clutch.engage(T_hand, self.controllers[self.active_arm].T_world_cmd)
+                anchor = self._resume_target
+                if anchor is None:
+                    anchor = self.controllers[self.active_arm].T_world_cmd
+                self._clutch.engage(T_hand, anchor)
+            self._resume_target = None
             T_active = self._clutch.map(T_hand)
         if ph in (Phase.FIXATION_APPROACH, Phase.DISASSEMBLY_APPROACH):
             self._approach(hand, T_active)
@@ -916,11 +927,13 @@ class Session:
             self._check_release()
         if self.phase is not ph and self.phase in (Phase.DISASSEMBLY_APPROACH, Phase.PULL):
             self._clutch.release()  # re-engage on the next hand pose for the new motion
+            self._resume_target = None  # ... at the arm's command, as for any new motion
         if T_active is not None and not self._clutch.engaged:
             # The hand pose was mapped through the clutch that was just released (the last
             # motion's, before the grasp moved the arm on its own): this tick the active
             # arm holds its command, and the pull guide starts from it, not from there.
             T_active = self.controllers[self.active_arm].T_world_cmd.copy()
+        self._last_target = T_active
         for name in self.arm_names:
             if self._grasp is not None and name == self._grasp.arm:
                 targets[name] = (self._grasp.target(c.pregrasp_distance), now)
