@@ -175,8 +175,7 @@ class Session:
         self._in_reach_index: int | None = None
         self._attempts = 0
         self._clutch = Clutch()
-        # the active arm's target at the last tick (what a resume re-anchors the hand to)
-        self._last_target: F64 | None = None
+        # what the clutch engages the hand to after a resume: the last tick's hand target
         self._resume_target: F64 | None = None
         self._released_at: float | None = None
         self._last_cmd: dict[str, ArmCommand] = {}
@@ -393,7 +392,9 @@ class Session:
         if self._paused:
             self._paused = False
             self.t0 = self.backend.t - self._t_paused  # the time goes on from the pause
-            self._resume_target = self._last_target if self._clutch.engaged else None
+            last = self.last_tick  # its hand target: where the hand pointed at the pause
+            engaged = last is not None and self._clutch.engaged
+            self._resume_target = last.hand_target if last is not None and engaged else None
             self._clutch.release()
             if self._guide is not None:
                 self._guide.reanchor()
@@ -933,7 +934,6 @@ class Session:
             # motion's, before the grasp moved the arm on its own): this tick the active
             # arm holds its command, and the pull guide starts from it, not from there.
             T_active = self.controllers[self.active_arm].T_world_cmd.copy()
-        self._last_target = T_active
         for name in self.arm_names:
             if self._grasp is not None and name == self._grasp.arm:
                 targets[name] = (self._grasp.target(c.pregrasp_distance), now)
